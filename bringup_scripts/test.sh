@@ -1,0 +1,68 @@
+#!/usr/bin/env bash
+# Runs every test of the project (pytest over tests/ and each package's test/),
+# setting the workspace up first when needed.
+set -euo pipefail
+
+usage() {
+  cat <<'EOF_USAGE'
+Usage: bringup_scripts/test.sh [--no-setup] [PYTEST_ARGS...]
+
+Runs bringup_scripts/setup.sh (quick when up to date), then pytest over tests/
+and the packages' test/ folders, in a ROS_DOMAIN_ID of its own: the first free
+one of 50..101, held with a lock for the whole run so that parallel runs on this
+machine never cross-talk. Discovery is limited to this host (LOCALHOST).
+
+Options:
+  --no-setup     do not run setup.sh first (the workspace must be built)
+  --help         show this help
+  PYTEST_ARGS    passed to pytest, e.g. -k dds or tests/test_msgs_dds.py
+
+Exit status: pytest's (0 all passed, 1 failures, 5 no test collected, ...);
+2 on a bad argument; 1 when setup fails or no domain is free.
+EOF_USAGE
+}
+
+run_setup=1
+pytest_args=()
+for arg in "$@"; do
+  case "$arg" in
+    --no-setup) run_setup=0 ;;
+    -h|--help) usage; exit 0 ;;
+    *) pytest_args+=("$arg") ;;
+  esac
+done
+
+repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+cd "$repo"
+
+if [ "$run_setup" -eq 1 ]; then
+  bringup_scripts/setup.sh
+fi
+# shellcheck disable=SC1091
+. bringup_scripts/env.sh
+
+# One domain per run. The lock lives as long as this shell (and so pytest) does.
+lock_dir="${TMPDIR:-/tmp}/glider-dmpc-ros-domains"
+mkdir -p "$lock_dir"
+domain=""
+for candidate in $(seq 50 101); do
+  exec {lock_fd}>"$lock_dir/$candidate.lock"
+  if flock -n "$lock_fd"; then
+    domain=$candidate
+    break
+  fi
+  exec {lock_fd}>&-
+done
+if [ -z "$domain" ]; then
+  echo "test.sh: no free ROS_DOMAIN_ID in 50..101 (locks in $lock_dir); too many parallel runs?" >&2
+  exit 1
+fi
+export ROS_DOMAIN_ID="$domain"
+export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+echo "[test] ROS_DOMAIN_ID=$ROS_DOMAIN_ID (locked for this run), discovery LOCALHOST"
+
+set +e
+python -m pytest "${pytest_args[@]}"
+rc=$?
+set -e
+exit "$rc"

@@ -1,0 +1,20 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>glider_dmpc</name>
+  <version>0.1.0</version>
+  <description>Per-glider formation controllers: the enhanced DMPC of Lu et al. (2026), conventional MPC and ADRC, with the node that runs one of them for one glider.</description>
+  <maintainer email="maintainers@glider-formation-dmpc.invalid">Glider formation DMPC maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>glider_msgs</exec_depend>
+  <exec_depend>ocean_env</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <!-- numpy, scipy, osqp, gsw, pyyaml come pinned from requirements.txt (pip), not from rosdep. -->
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>
