@@ -80,6 +80,13 @@ if ! command -v "$python_cmd" >/dev/null 2>&1; then
   exit 1
 fi
 found_python=$("$python_cmd" -c 'import sys; print("%d.%d" % sys.version_info[:2])')
+# The interpreter itself, not a shim (pyenv's needs its own PATH entries).
+base_python=$("$python_cmd" -c 'import sys; print(sys.executable)')
+# pip runs 'rustc --version' for its user-agent string (also inside 'python -m venv',
+# through ensurepip); where rustc is a rustup proxy, that writes ~/.rustup/settings.toml.
+# The pins are wheels and one pure-Python sdist (empy), so pip needs no tool from the
+# caller's PATH: it runs with the system directories only.
+pip_path="$venv/bin:/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin"
 if [ "$found_python" != "$required_python" ]; then
   echo "setup.sh: '$python_cmd' is Python $found_python; the ROS 2 Jazzy wheels need CPython $required_python (set PYTHON=...)" >&2
   exit 1
@@ -94,7 +101,7 @@ fi
 if [ "$venv_ok" -eq 0 ]; then
   step "create .venv with $python_cmd ($found_python)"
   rm -rf "$venv"
-  "$python_cmd" -m venv "$venv"
+  PATH="$pip_path" "$base_python" -m venv "$venv"
 fi
 # colcon must not crawl the wheels' own package.xml files inside the venv.
 touch "$venv/COLCON_IGNORE"
@@ -104,7 +111,8 @@ requirements_hash=$( { cat requirements.txt; echo "python $found_python"; } | ha
 if [ "$force" -eq 1 ] || [ "$(cat "$venv/.requirements.sha256" 2>/dev/null)" != "$requirements_hash" ]; then
   step "install requirements.txt into .venv"
   rm -f "$venv/.requirements.sha256"
-  "$venv/bin/python" -m pip install --disable-pip-version-check --no-input --quiet -r requirements.txt
+  PATH="$pip_path" "$venv/bin/python" -m pip install --disable-pip-version-check --no-input --quiet \
+    -r requirements.txt
   step "fix the ROS wheels' CMake include paths inside .venv"
   "$venv/bin/python" bringup_scripts/lib/fix_wheel_cmake_paths.py "$venv"
   echo "$requirements_hash" > "$venv/.requirements.sha256"
