@@ -62,7 +62,9 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 echo "[test] ROS_DOMAIN_ID=$ROS_DOMAIN_ID (locked for this run), discovery LOCALHOST"
 
 set +e
-python -m pytest "${pytest_args[@]}"
+# -P: keep the repository root off sys.path, or its package folders (glider_plant/ ...) would
+# shadow the installed packages as namespace packages.
+python -P -m pytest "${pytest_args[@]}"
 rc=$?
 set -e
 exit "$rc"
