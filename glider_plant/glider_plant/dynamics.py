@@ -309,6 +309,11 @@ class GliderPlant:
             raise ValueError(f"current field returned shape {current.shape} or non-finite values at t = {t_s} s")
         return current
 
+    def battery_fraction(self, state: FleetState, initial_fraction=1.0) -> np.ndarray:
+        """Remaining charge, shape (N,): the initial fraction less energy drawn / capacity, in [0, 1]."""
+        return np.clip(np.asarray(initial_fraction, dtype=float) - state.energy_j / self.params.battery_capacity_j,
+                       0.0, 1.0)
+
     def nominal_command(self, n: int, heading_rad=0.0, active: bool = True) -> PlantCommand:
         p = self.params
         return PlantCommand(pitch_cmd_rad=np.full(n, p.nominal_pitch_rad), trim_cmd_ml=np.full(n, p.nominal_trim_ml),
