@@ -1,3 +1,5 @@
+import glob
+
 from setuptools import find_packages, setup
 
 package_name = 'ocean_env'
@@ -9,9 +11,13 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/scenarios', sorted(glob.glob('ocean_env/scenarios/*.yaml'))),
     ],
+    # The scenario files are also package data, so default_scenario_path() finds them
+    # next to the module in every kind of install (colcon's symlink install included).
+    package_data={package_name: ['scenarios/*.yaml']},
     install_requires=['setuptools'],
-    zip_safe=True,
+    zip_safe=False,
     maintainer='Glider formation DMPC maintainers',
     maintainer_email='maintainers@glider-formation-dmpc.invalid',
     description='Ocean environment of the glider formation simulation: time-varying current field (Lamb-Oseen-type vortices plus a wind-driven current), stratified seawater density (TEOS-10), communication silent zones and scenario files.',

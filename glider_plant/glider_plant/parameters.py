@@ -84,7 +84,7 @@ class GliderParameters:
     active_power_w: float = 0.556               # communication and computation when the controller runs
     pump_efficiency: float = 0.75
     pitch_energy_j_per_rad: float = 60.0
-    battery_capacity_j: float = 10.0e6
+    battery_capacity_j: float = 10.8e6           # 3 kWh: Table 2's >= 90 days at about 4.9 kJ/h
 
     # --- Integration ----------------------------------------------------------
     substeps_per_step: int = 2

@@ -359,6 +359,6 @@ def test_battery_fraction_falls_with_energy_drawn():
     state = plant.initial_state([0.0, 0.0], [0.0, 0.0], [0.0, 0.0])
     end = run(plant, state, plant.nominal_command(2), 360)
     fraction = plant.battery_fraction(end, initial_fraction=np.array([1.0, 0.5]))
-    assert np.allclose(fraction, np.array([1.0, 0.5]) - end.energy_j / 10.0e6)
-    drained = dataclasses.replace(end, energy_j=np.array([2e7, 2e7]))
+    assert np.allclose(fraction, np.array([1.0, 0.5]) - end.energy_j / 10.8e6)
+    drained = dataclasses.replace(end, energy_j=np.array([2.2e7, 2.2e7]))
     assert np.array_equal(plant.battery_fraction(drained), [0.0, 0.0])

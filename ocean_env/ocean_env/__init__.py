@@ -1,4 +1,8 @@
-"""Ocean environment of the glider formation simulation: time-varying current field (Lamb-Oseen-type vortices plus a wind-driven current), stratified seawater density (TEOS-10), communication silent zones and scenario files.
+"""Ocean environment of the glider formation simulation.
 
-Skeleton: this package is laid out and builds, but holds no working code yet; see the project's issues for what fills it.
+Core modules (no ROS): ``current_field`` (Lamb-Oseen vortices, wind-driven,
+uniform and tidal currents, presets), ``seawater`` (TEOS-10 density of a
+stratified water column), ``silent_zones``, ``geometry`` (the domain),
+``scenario`` (validated YAML scenarios) and ``scenario_cli``. See
+docs/ocean_env.md.
 """

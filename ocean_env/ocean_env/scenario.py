@@ -1,0 +1,634 @@
+"""Scenario files: YAML loaded into a validated tree of frozen dataclasses.
+
+``load_scenario(path)`` and ``scenario_from_mapping(mapping)`` build a
+:class:`Scenario`; every problem raises :class:`ScenarioError` naming the
+field's dotted path (``current.vortices[2].core_radius_m``), the value and
+what is allowed. ``docs/ocean_env.md`` lists every field.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+import pathlib
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+import numpy as np
+import yaml
+
+from .current_field import (CURRENT_PRESET_BANDS, CurrentField, LambOseenVortex, TidalCurrent, UniformCurrent,
+                            WindDrivenCurrent, preset_current_field)
+from .geometry import Domain
+from .schema import MISSING_VALUE, FieldError, FieldInfo, check_fields, field_infos, join_path, spec
+from .seawater import StratifiedSeawater
+from .silent_zones import SilentZone
+
+#: Maximum operating depth of the paper's glider [m] (Table 2).
+MAX_OPERATING_DEPTH_M = 1200.0
+_SCENARIO_DIR = pathlib.Path(__file__).resolve().parent / 'scenarios'
+
+
+class ScenarioError(ValueError):
+    """A scenario file or mapping is invalid.
+
+    Attributes
+    ----------
+    path : str
+        Dotted path of the offending field ('' for file-level problems).
+    value : object
+        The offending value (``None`` for file-level problems).
+    allowed : str
+        What is allowed.
+    """
+
+    def __init__(self, message: str, path: str = '', value: Any = None, allowed: str = '') -> None:
+        super().__init__(message)
+        self.path = path
+        self.value = value
+        self.allowed = allowed
+
+
+# --- sections --------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class MissionConfig:
+    """Mission timing."""
+
+    duration_s: float = spec(90000.0, unit='s', gt=0.0, le=90.0 * 86400.0, doc='mission length (paper: 25 h)')
+    dt_s: float = spec(10.0, unit='s', gt=0.0, le=600.0,
+                       doc='control step Ts (paper: 10 s, BeiDou rate); duration_s must be a multiple')
+    start_time_s: float = spec(0.0, unit='s', ge=0.0, doc='mission time of the first step')
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+        steps = self.duration_s / self.dt_s
+        if abs(steps - round(steps)) > 1e-9 * max(1.0, steps):
+            raise FieldError('duration_s', self.duration_s, f'a whole multiple of dt_s = {self.dt_s:g} s',
+                             'not a multiple of dt_s')
+
+    def step_count(self) -> int:
+        """Number of control steps, duration_s / dt_s."""
+        return int(round(self.duration_s / self.dt_s))
+
+
+@dataclass(frozen=True)
+class FormationConfig:
+    """Formation geometry (paper Section 2.2: five gliders in a V; spacing not given).
+
+    The track frame has x forward along the track and y to the left (a
+    counter-clockwise rotation by the track heading takes it to ENU).
+    """
+
+    glider_count: int = spec(5, ge=1, le=20, doc='number of gliders N')
+    shape: str = spec('v', choices=('v', 'line_abreast', 'column'), doc='slot pattern')
+    along_track_spacing_m: float = spec(400.0, unit='m', gt=0.0, le=5000.0,
+                                        doc='distance between ranks along the track')
+    cross_track_spacing_m: float = spec(400.0, unit='m', gt=0.0, le=5000.0,
+                                        doc='lateral distance between neighbouring slots')
+    leader_index: int = spec(0, ge=0, doc='0-based index of the initial leader (< glider_count); ROS id = index + 1')
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+        if self.leader_index >= self.glider_count:
+            raise FieldError('leader_index', self.leader_index,
+                             f'an integer in [0, glider_count - 1 = {self.glider_count - 1}]', 'out of range')
+
+    def slot_offsets_m(self) -> np.ndarray:
+        """Slot positions relative to the apex slot, in the track frame.
+
+        'v': slot 0 at the apex, then pairs (left, right) one rank further
+        back each: slot 2k-1 = (-k a, +k c), slot 2k = (-k a, -k c).
+        'line_abreast': slots alternate left/right at the same x.
+        'column': slot k at (-k a, 0).
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape (N, 2): [forward, left] [m].
+        """
+        a, c = self.along_track_spacing_m, self.cross_track_spacing_m
+        slots = np.zeros((self.glider_count, 2))
+        for k in range(1, self.glider_count):
+            rank = (k + 1) // 2
+            side = 1.0 if k % 2 == 1 else -1.0
+            if self.shape == 'v':
+                slots[k] = (-rank * a, side * rank * c)
+            elif self.shape == 'line_abreast':
+                slots[k] = (0.0, side * rank * c)
+            else:
+                slots[k] = (-k * a, 0.0)
+        return slots
+
+    def offsets_m(self) -> np.ndarray:
+        """Each glider's offset from the leader in the leader's track frame.
+
+        The leader takes slot 0; the other gliders fill slots 1.. in order of
+        their index.
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape (N, 2): row i is glider i's [forward, left] offset [m]; the
+            leader's row is zero.
+        """
+        slots = self.slot_offsets_m()
+        order = [self.leader_index] + [i for i in range(self.glider_count) if i != self.leader_index]
+        offsets = np.zeros_like(slots)
+        for slot, glider in enumerate(order):
+            offsets[glider] = slots[slot]
+        return offsets
+
+    def offsets_enu_m(self, heading_rad: float) -> np.ndarray:
+        """:meth:`offsets_m` rotated into ENU for a track heading [rad]; shape (N, 2) [east, north] [m]."""
+        c, s = math.cos(heading_rad), math.sin(heading_rad)
+        rot = np.array([[c, -s], [s, c]])
+        return self.offsets_m() @ rot.T
+
+
+@dataclass(frozen=True)
+class Waypoint:
+    """A track waypoint in the mission frame."""
+
+    x_m: float = spec(unit='m', doc='east coordinate')
+    y_m: float = spec(unit='m', doc='north coordinate')
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+
+
+@dataclass(frozen=True)
+class TrackConfig:
+    """The leader's intended track: a start point and either a heading or waypoints."""
+
+    start_x_m: float = spec(-2500.0, unit='m', doc='leader start, east (inside the domain)')
+    start_y_m: float = spec(0.0, unit='m', doc='leader start, north (inside the domain)')
+    heading_rad: float | None = spec(None, unit='rad', ge=-2.0 * math.pi, le=2.0 * math.pi,
+                                     doc='straight-track heading (ENU yaw); 0 when no waypoints; null with waypoints')
+    waypoints: tuple[Waypoint, ...] = spec((), doc='polyline after the start point (then heading_rad must be null)')
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+        if self.waypoints and self.heading_rad is not None:
+            raise FieldError('heading_rad', self.heading_rad, 'null when waypoints are given (the polyline sets it)',
+                             'conflicts with waypoints')
+        if not self.waypoints and self.heading_rad is None:
+            # A straight track east is the default; store it so the resolved scenario says so.
+            object.__setattr__(self, 'heading_rad', 0.0)
+        points = self.vertices_m()
+        for i in range(1, len(points)):
+            if np.hypot(*(points[i] - points[i - 1])) < 1.0:
+                raise FieldError(f'waypoints[{i - 1}]', self.waypoints[i - 1],
+                                 'a point at least 1 m from the previous one', 'repeated point')
+
+    def vertices_m(self) -> np.ndarray:
+        """Start point then waypoints, shape (M, 2) [east, north] [m] (M = 1 for a straight track)."""
+        return np.array([(self.start_x_m, self.start_y_m)] + [(w.x_m, w.y_m) for w in self.waypoints])
+
+    def initial_heading_rad(self) -> float:
+        """Heading of the first leg [rad]."""
+        if not self.waypoints:
+            return float(self.heading_rad)
+        first = self.waypoints[0]
+        return math.atan2(first.y_m - self.start_y_m, first.x_m - self.start_x_m)
+
+
+@dataclass(frozen=True)
+class CurrentSpec:
+    """Either a preset (random realisation from the scenario seed) or explicit components."""
+
+    preset: str | None = spec(None, choices=tuple(CURRENT_PRESET_BANDS),
+                              doc='random realisation within the band of this class')
+    vortices: tuple[LambOseenVortex, ...] = spec((), doc='Lamb-Oseen vortices')
+    wind: WindDrivenCurrent | None = spec(None, doc='wind-driven (Ekman) current')
+    uniform: UniformCurrent | None = spec(None, doc='steady depth-uniform background')
+    tides: tuple[TidalCurrent, ...] = spec((), doc='tidal constituents')
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+        explicit = bool(self.vortices) or bool(self.tides) or self.wind is not None or self.uniform is not None
+        if self.preset is not None and explicit:
+            raise FieldError('preset', self.preset, 'either preset or explicit vortices/wind/uniform/tides, not both',
+                             'conflicts with explicit components')
+        if self.preset is None and not explicit:
+            raise FieldError('preset', None, 'a preset (' + ', '.join(CURRENT_PRESET_BANDS) + ') or at least one of '
+                             'vortices, wind, uniform, tides (still water: uniform: {east_mps: 0, north_mps: 0})',
+                             'no current given')
+
+
+@dataclass(frozen=True)
+class GliderConfig:
+    """Mission-level glider settings the plant uses."""
+
+    nominal_speed_mps: float = spec(0.35, unit='m/s', gt=0.0, le=1.0,
+                                    doc='nominal speed through water |V_r| (paper: 0.35)')
+    dive_depth_m: float = spec(1000.0, unit='m', gt=0.0, le=MAX_OPERATING_DEPTH_M,
+                               doc='turn depth of the dive (<= 1200, Table 2)')
+    surface_depth_m: float = spec(5.0, unit='m', ge=0.0, doc='turn depth of the climb (< dive_depth_m)')
+    battery_capacity_kj: float = spec(10800.0, unit='kJ', gt=0.0, doc='usable battery energy (3 kWh)')
+    initial_battery_fraction: float = spec(1.0, gt=0.0, le=1.0, doc='state of charge at the start')
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+        if not self.surface_depth_m < self.dive_depth_m:
+            raise FieldError('surface_depth_m', self.surface_depth_m,
+                             f'a number >= 0 and < dive_depth_m = {self.dive_depth_m:g} [m]', 'out of range')
+
+
+@dataclass(frozen=True)
+class DmpcParams:
+    """Enhanced DMPC (Table 1)."""
+
+    prediction_horizon: int = spec(20, ge=1, le=200, doc='Np, steps')
+    control_horizon: int = spec(5, ge=1, le=200, doc='Nc, steps (<= Np)')
+    q_diag: tuple[float, ...] = spec((12.0, 12.0, 6.0), length=3, ge=0.0, doc='Q0 = diag over y = [x, y, psi]')
+    r_diag: tuple[float, ...] = spec((0.08, 0.08), length=2, gt=0.0, doc='R = diag over u = [theta, dB]')
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+        if self.control_horizon > self.prediction_horizon:
+            raise FieldError('control_horizon', self.control_horizon,
+                             f'an integer in [1, prediction_horizon = {self.prediction_horizon}]', 'out of range')
+
+
+@dataclass(frozen=True)
+class MpcParams:
+    """Conventional MPC baseline (Table 1)."""
+
+    prediction_horizon: int = spec(20, ge=1, le=200, doc='Np, steps')
+    control_horizon: int = spec(5, ge=1, le=200, doc='Nc, steps (<= Np)')
+    q_diag: tuple[float, ...] = spec((10.0, 10.0, 5.0), length=3, ge=0.0, doc='Q = diag over y = [x, y, psi]')
+    r_diag: tuple[float, ...] = spec((0.1, 0.1), length=2, gt=0.0, doc='R = diag over u = [theta, dB]')
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+        if self.control_horizon > self.prediction_horizon:
+            raise FieldError('control_horizon', self.control_horizon,
+                             f'an integer in [1, prediction_horizon = {self.prediction_horizon}]', 'out of range')
+
+
+@dataclass(frozen=True)
+class ActuatorLimits:
+    """Actuator constraints shared by all controllers (Table 1) and the nominal point (Section 3.1)."""
+
+    pitch_max_deg: float = spec(35.0, unit='deg', gt=0.0, le=90.0, doc='pitch magnitude in [0, max]')
+    buoyancy_max_ml: float = spec(400.0, unit='mL', gt=0.0, le=2000.0, doc='net buoyancy magnitude in [0, max]')
+    pitch_step_max_deg: float = spec(10.0, unit='deg', gt=0.0, doc='per-step pitch increment bound')
+    buoyancy_step_max_ml: float = spec(50.0, unit='mL', gt=0.0, doc='per-step buoyancy increment bound')
+    pitch_rate_max_deg_per_s: float = spec(0.5, unit='deg/s', gt=0.0, doc='pitch slew rate')
+    buoyancy_rate_max_ml_per_s: float = spec(0.5, unit='mL/s', gt=0.0, doc='buoyancy slew rate')
+    nominal_pitch_deg: float = spec(3.0, unit='deg', ge=0.0, doc='linearisation point theta0 (<= pitch_max_deg)')
+    nominal_buoyancy_ml: float = spec(20.0, unit='mL', ge=0.0, doc='linearisation point dB0 (<= buoyancy_max_ml)')
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+        if self.nominal_pitch_deg > self.pitch_max_deg:
+            raise FieldError('nominal_pitch_deg', self.nominal_pitch_deg,
+                             f'a number in [0, pitch_max_deg = {self.pitch_max_deg:g}] [deg]', 'out of range')
+        if self.nominal_buoyancy_ml > self.buoyancy_max_ml:
+            raise FieldError('nominal_buoyancy_ml', self.nominal_buoyancy_ml,
+                             f'a number in [0, buoyancy_max_ml = {self.buoyancy_max_ml:g}] [mL]', 'out of range')
+
+
+@dataclass(frozen=True)
+class RuiParams:
+    """Reconfiguration Urgency Index trigger and adaptive weight (Section 4.2)."""
+
+    w_e: float = spec(0.6, ge=0.0, le=1.0, doc='weight of the deviation term (w_e + w_v = 1)')
+    w_v: float = spec(0.4, ge=0.0, le=1.0, doc='weight of the current term')
+    psi_th: float = spec(0.7, gt=0.0, lt=1.0, doc='trigger threshold and sigmoid midpoint')
+    e_max_m: float = spec(3000.0, unit='m', gt=0.0, doc='deviation normaliser')
+    v_max_mps: float = spec(0.5, unit='m/s', gt=0.0, doc='current-speed normaliser')
+    beta: float = spec(2.0, ge=0.0, doc='maximum weight increment (eta in [1, 1 + beta])')
+    sigma: float = spec(0.15, gt=0.0, doc='sigmoid transition width')
+    dwell_s: float = spec(30.0, unit='s', ge=0.0, doc='minimum time in a mode after a switch')
+    blend_s: float = spec(30.0, unit='s', ge=0.0, doc='duration of the sigmoid command blend')
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+        if abs(self.w_e + self.w_v - 1.0) > 1e-9:
+            raise FieldError('w_v', self.w_v, f'1 - w_e = {1.0 - self.w_e:g} (w_e + w_v = 1)', 'weights do not sum to 1')
+
+
+@dataclass(frozen=True)
+class FallbackParams:
+    """Fallback law when reachability fails (Section 4.1)."""
+
+    k_psi_deg_per_rad: float = spec(15.0, unit='deg/rad', ge=0.0, doc='pitch per radian of heading error')
+    pitch0_deg: float = spec(3.0, unit='deg', ge=0.0, doc='base pitch theta0')
+    buoyancy_ml: float = spec(20.0, unit='mL', ge=0.0, doc='held buoyancy dB0')
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+
+
+@dataclass(frozen=True)
+class AdrcParams:
+    """ADRC baseline (Table 3)."""
+
+    td_speed_factor: float = spec(100.0, gt=0.0, doc='tracking differentiator speed factor r0')
+    td_filter_factor: float = spec(0.01, gt=0.0, doc='tracking differentiator filter factor h0')
+    eso_beta1: float = spec(200.0, gt=0.0, doc='ESO gain beta1')
+    eso_beta2: float = spec(500.0, gt=0.0, doc='ESO gain beta2')
+    eso_beta3: float = spec(1000.0, gt=0.0, doc='ESO gain beta3')
+    nlsef_delta: float = spec(0.5, gt=0.0, doc='NLSEF nonlinear factor delta')
+    control_gain_b0: float = spec(1.2, gt=0.0, doc='control gain b0')
+    compensation_factor: float = spec(0.9, ge=0.0, doc='disturbance compensation factor c')
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+
+
+@dataclass(frozen=True)
+class LeaderParams:
+    """Leader evaluation and rotation (Section 4.3)."""
+
+    w_energy: float = spec(0.4, ge=0.0, le=1.0, doc='weight w1 of the energy indicator')
+    w_position: float = spec(0.35, ge=0.0, le=1.0, doc='weight w2 of the position indicator')
+    w_comm: float = spec(0.25, ge=0.0, le=1.0, doc='weight w3 of the communication indicator (sum 1)')
+    energy_threshold: float = spec(0.3, ge=0.0, le=1.0, doc='E_th, battery fraction')
+    position_threshold: float = spec(0.6, ge=0.0, le=1.0, doc='P_th')
+    sigma_p_m: float = spec(500.0, unit='m', gt=0.0, doc='position tolerance radius (paper grid: 300-800)')
+    switch_rate_per_s: float = spec(0.15, unit='1/s', gt=0.0, doc='authority switch rate k')
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+        total = self.w_energy + self.w_position + self.w_comm
+        if abs(total - 1.0) > 1e-9:
+            raise FieldError('w_comm', self.w_comm, f'1 - w_energy - w_position = {1.0 - total + self.w_comm:g}',
+                             'weights do not sum to 1')
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Which controller flies the formation, and every controller's parameters."""
+
+    type: str = spec('enhanced_dmpc', choices=('enhanced_dmpc', 'conventional_mpc', 'adrc'), doc='controller')
+    dmpc: DmpcParams = spec(default_factory=DmpcParams, doc='enhanced DMPC')
+    mpc: MpcParams = spec(default_factory=MpcParams, doc='conventional MPC')
+    limits: ActuatorLimits = spec(default_factory=ActuatorLimits, doc='actuator limits')
+    rui: RuiParams = spec(default_factory=RuiParams, doc='RUI trigger')
+    fallback: FallbackParams = spec(default_factory=FallbackParams, doc='fallback law')
+    adrc: AdrcParams = spec(default_factory=AdrcParams, doc='ADRC')
+    leader: LeaderParams = spec(default_factory=LeaderParams, doc='leader rotation')
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+
+
+def _paper_silent_zones() -> tuple[SilentZone, ...]:
+    return (SilentZone(name='paper_zone', x_min_m=-500.0, x_max_m=500.0),)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A complete, validated scenario. Build with :func:`load_scenario` or :func:`scenario_from_mapping`."""
+
+    name: str = spec(nonempty=True, doc='scenario name (required)')
+    seed: int = spec(ge=0, le=2**63 - 1, doc='seed of every random draw (required)')
+    description: str = spec('', doc='free text')
+    mission: MissionConfig = spec(default_factory=MissionConfig, doc='timing')
+    domain: Domain = spec(default_factory=Domain, doc='mission area')
+    formation: FormationConfig = spec(default_factory=FormationConfig, doc='formation')
+    track: TrackConfig = spec(default_factory=TrackConfig, doc='leader track')
+    silent_zone_list: tuple[SilentZone, ...] = spec(default_factory=_paper_silent_zones, key='silent_zones',
+                                                    doc='silent zones (default: x in [-500, 500] m)')
+    current_spec: CurrentSpec = spec(default_factory=lambda: CurrentSpec(preset='moderate'), key='current',
+                                     doc='current field (default: preset moderate)')
+    seawater_spec: StratifiedSeawater = spec(default_factory=StratifiedSeawater, key='seawater',
+                                             doc='stratification')
+    glider: GliderConfig = spec(default_factory=GliderConfig, doc='glider settings')
+    controller: ControllerConfig = spec(default_factory=ControllerConfig, doc='controllers')
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+        # Coherence: the whole formation must start inside the domain, and the
+        # track's waypoints must lie in it too.
+        starts = self.formation_start_positions_m()
+        outside = ~self.domain.contains(starts[:, 0], starts[:, 1])
+        if outside.any():
+            i = int(np.flatnonzero(outside)[0])
+            raise FieldError('track.start_x_m', self.track.start_x_m,
+                             f'a start point that keeps every formation slot in the domain (glider index {i} would '
+                             f'start at ({starts[i, 0]:.0f}, {starts[i, 1]:.0f}) m)', 'formation starts outside domain')
+        for i, w in enumerate(self.track.waypoints):
+            if not self.domain.contains(w.x_m, w.y_m):
+                raise FieldError(f'track.waypoints[{i}]', {'x_m': w.x_m, 'y_m': w.y_m}, 'a point inside the domain',
+                                 'outside domain')
+
+    def formation_start_positions_m(self) -> np.ndarray:
+        """Start positions of the gliders, shape (N, 2) [east, north] [m]: the leader at the track start."""
+        start = np.array([self.track.start_x_m, self.track.start_y_m])
+        return start + self.formation.offsets_enu_m(self.track.initial_heading_rad())
+
+    def current_field(self) -> CurrentField:
+        """The current field: the explicit components, or the preset drawn with ``default_rng(seed)``.
+
+        The preset draw is cached (same scenario, same object).
+        """
+        spec_ = self.current_spec
+        if spec_.preset is None:
+            return CurrentField(vortices=spec_.vortices, wind=spec_.wind, uniform=spec_.uniform, tides=spec_.tides)
+        return _preset_field(spec_.preset, self.seed, self.domain, self.mission.duration_s,
+                             self.mission.start_time_s, self.glider.dive_depth_m)
+
+    def seawater(self) -> StratifiedSeawater:
+        """The seawater stratification."""
+        return self.seawater_spec
+
+    def silent_zones(self) -> tuple[SilentZone, ...]:
+        """The silent zones."""
+        return self.silent_zone_list
+
+    def to_mapping(self) -> dict[str, Any]:
+        """Plain mapping (YAML keys, every default filled in); loading it gives an equal Scenario."""
+        return _to_mapping(self)
+
+
+@functools.lru_cache(maxsize=16)
+def _preset_field(preset: str, seed: int, domain: Domain, duration_s: float, start_time_s: float,
+                  max_depth_m: float) -> CurrentField:
+    return preset_current_field(preset, np.random.default_rng(seed), domain, duration_s,
+                                start_time_s=start_time_s, max_depth_m=max_depth_m)
+
+
+# --- building from mappings ------------------------------------------------------------------
+
+
+def _required(info: FieldInfo) -> bool:
+    return info.field.default is dataclasses.MISSING and info.field.default_factory is dataclasses.MISSING
+
+
+def _section_description(cls: type) -> str:
+    keys = ', '.join(i.key for i in field_infos(cls))
+    return f'a mapping with keys {keys}'
+
+
+def _build(cls: type, raw: Any, path: str) -> Any:
+    infos = field_infos(cls)
+    if not isinstance(raw, Mapping):
+        raise FieldError(path, raw, _section_description(cls), f'expected a mapping, got {type(raw).__name__}')
+    by_key = {info.key: info for info in infos}
+    for key in raw:
+        if key not in by_key:
+            raise FieldError(join_path(path, str(key)), raw[key], 'the keys ' + ', '.join(by_key), 'unknown key')
+    kwargs = {}
+    for info in infos:
+        child = join_path(path, info.key)
+        if info.key not in raw:
+            if _required(info):
+                what = _section_description(info.target) if info.target else info.spec.describe(info.kind)
+                raise FieldError(child, MISSING_VALUE, what, 'missing required key')
+            continue
+        value = raw[info.key]
+        if info.kind == 'section' and value is not None:
+            value = _build(info.target, value, child)
+        elif info.kind == 'sections':
+            if not isinstance(value, (list, tuple)):
+                raise FieldError(child, value, f'a list of mappings ({_section_description(info.target)})',
+                                 f'expected a list, got {type(value).__name__}')
+            value = tuple(_build(info.target, item, f'{child}[{i}]') for i, item in enumerate(value))
+        kwargs[info.name] = value
+    try:
+        return cls(**kwargs)
+    except FieldError as err:
+        raise err.prefixed(path) from None
+
+
+def _to_mapping(obj: Any) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for info in field_infos(type(obj)):
+        value = getattr(obj, info.name)
+        if info.kind == 'section':
+            out[info.key] = None if value is None else _to_mapping(value)
+        elif info.kind == 'sections':
+            out[info.key] = [_to_mapping(item) for item in value]
+        elif info.kind == 'floats':
+            out[info.key] = list(value)
+        else:
+            out[info.key] = value
+    return out
+
+
+def scenario_from_mapping(mapping: Any) -> Scenario:
+    """Validate a mapping (as read from YAML) into a :class:`Scenario`.
+
+    Raises
+    ------
+    ScenarioError
+        Unknown or missing key, wrong type, value out of range or not finite,
+        or incoherent sections; the message names the dotted path, the value
+        and what is allowed.
+    """
+    try:
+        return _build(Scenario, mapping, '')
+    except FieldError as err:
+        raise ScenarioError(str(err), err.path, err.value, err.allowed) from None
+
+
+class _StrictLoader(yaml.SafeLoader):
+    """SafeLoader that refuses duplicate keys (PyYAML silently keeps the last)."""
+
+
+def _construct_mapping(loader: _StrictLoader, node: yaml.MappingNode, deep: bool = False) -> dict:
+    loader.flatten_mapping(node)
+    seen = set()
+    for key_node, _ in node.value:
+        key = loader.construct_object(key_node, deep=True)
+        try:
+            duplicate = key in seen
+        except TypeError:
+            raise yaml.constructor.ConstructorError(None, None, f'unhashable key {key!r}', key_node.start_mark)
+        if duplicate:
+            raise yaml.constructor.ConstructorError(None, None, f'duplicate key {key!r}', key_node.start_mark)
+        seen.add(key)
+    return yaml.SafeLoader.construct_mapping(loader, node, deep=deep)
+
+
+_StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
+
+
+def load_scenario(path: str | pathlib.Path) -> Scenario:
+    """Load and validate a scenario YAML file.
+
+    Raises
+    ------
+    ScenarioError
+        File not found or unreadable, YAML syntax error, empty or non-mapping
+        document, or any problem :func:`scenario_from_mapping` reports.
+    """
+    path = pathlib.Path(path)
+    try:
+        text = path.read_text(encoding='utf-8')
+    except FileNotFoundError:
+        raise ScenarioError(f'{path}: file not found', value=str(path), allowed='an existing YAML file') from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise ScenarioError(f'{path}: cannot read: {err}', value=str(path), allowed='a readable UTF-8 file') from None
+    try:
+        raw = yaml.load(text, Loader=_StrictLoader)  # noqa: S506 -- a SafeLoader subclass
+    except yaml.YAMLError as err:
+        raise ScenarioError(f'{path}: YAML syntax error: {err}', allowed='valid YAML') from None
+    if raw is None:
+        raise ScenarioError(f'{path}: empty document; allowed: {_section_description(Scenario)}',
+                            allowed=_section_description(Scenario))
+    try:
+        return scenario_from_mapping(raw)
+    except ScenarioError as err:
+        raise ScenarioError(f'{path}: {err}', err.path, err.value, err.allowed) from None
+
+
+def dump_scenario(scenario: Scenario) -> str:
+    """The scenario as YAML text (every default filled in)."""
+    return yaml.safe_dump(scenario.to_mapping(), sort_keys=False, default_flow_style=None, width=100)
+
+
+def scenario_names() -> tuple[str, ...]:
+    """Names of the scenarios shipped with the package (file stems)."""
+    return tuple(sorted(p.stem for p in _SCENARIO_DIR.glob('*.yaml')))
+
+
+def default_scenario_path(name: str = 'default') -> pathlib.Path:
+    """Path of a shipped scenario file (``default``, ``weak``, ``moderate``, ``strong``, ``extreme``).
+
+    Found next to this module, so it works from the source tree, a colcon
+    symlink install and a regular install alike (the files are package data).
+
+    Raises
+    ------
+    ScenarioError
+        No shipped scenario has that name.
+    """
+    path = _SCENARIO_DIR / f'{name}.yaml'
+    if not path.is_file():
+        raise ScenarioError(f'no shipped scenario {name!r}; allowed: {", ".join(scenario_names())}',
+                            'name', name, ', '.join(scenario_names()))
+    return path
+
+
+def schema_rows(cls: type = Scenario, prefix: str = '') -> list[tuple[str, str, str, str, str, str]]:
+    """Rows (dotted key, type, unit, default, allowed, doc) of the schema, for the documentation."""
+    rows = []
+    for info in field_infos(cls):
+        key = join_path(prefix, info.key)
+        f = info.field
+        if f.default is not dataclasses.MISSING:
+            default = 'null' if f.default is None else repr(f.default)
+        elif f.default_factory is not dataclasses.MISSING:
+            default = '(section)' if info.kind == 'section' else repr(list(_to_mapping(x) for x in f.default_factory()))
+        else:
+            default = 'required'
+        if info.kind in ('section', 'sections'):
+            typename = ('mapping' if info.kind == 'section' else 'list of mappings') + (' or null' if info.optional else '')
+            rows.append((key, typename, '', default if info.kind == 'sections' else '', '', info.spec.doc))
+            sub = f'{key}[]' if info.kind == 'sections' else key
+            rows.extend(schema_rows(info.target, sub))
+            continue
+        typename = {'float': 'number', 'int': 'integer', 'str': 'string', 'bool': 'bool',
+                    'floats': 'list of numbers'}[info.kind] + (' or null' if info.optional else '')
+        allowed = info.spec.describe(info.kind)
+        if info.kind == 'float' and math.isinf(f.default if isinstance(f.default, float) else 0.0):
+            default = '.inf' if f.default > 0 else '-.inf'
+        rows.append((key, typename, info.spec.unit, default, allowed, info.spec.doc))
+    return rows
