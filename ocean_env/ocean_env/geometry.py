@@ -9,6 +9,22 @@ import numpy as np
 from .schema import FieldError, check_fields, spec
 
 
+def check_rectangle(rect) -> None:
+    """Field checks of a frozen dataclass with x_min_m < x_max_m and y_min_m < y_max_m."""
+    check_fields(rect)
+    if not rect.x_max_m > rect.x_min_m:
+        raise FieldError('x_max_m', rect.x_max_m, f'a number > x_min_m = {rect.x_min_m:g} [m]', 'out of range')
+    if not rect.y_max_m > rect.y_min_m:
+        raise FieldError('y_max_m', rect.y_max_m, f'a number > y_min_m = {rect.y_min_m:g} [m]', 'out of range')
+
+
+def rectangle_contains(rect, x_m: np.ndarray | float, y_m: np.ndarray | float) -> np.ndarray:
+    """Whether points lie in the closed axis-aligned rectangle ``rect`` (broadcast shape, bool)."""
+    x = np.asarray(x_m, dtype=float)
+    y = np.asarray(y_m, dtype=float)
+    return (x >= rect.x_min_m) & (x <= rect.x_max_m) & (y >= rect.y_min_m) & (y <= rect.y_max_m)
+
+
 @dataclass(frozen=True)
 class Domain:
     """Axis-aligned rectangle of the mission frame where the scenario is set.
@@ -32,11 +48,7 @@ class Domain:
     y_max_m: float = spec(2000.0, unit='m', doc='north edge of the domain (> y_min_m)')
 
     def __post_init__(self) -> None:
-        check_fields(self)
-        if not self.x_max_m > self.x_min_m:
-            raise FieldError('x_max_m', self.x_max_m, f'a number > x_min_m = {self.x_min_m:g} [m]', 'out of range')
-        if not self.y_max_m > self.y_min_m:
-            raise FieldError('y_max_m', self.y_max_m, f'a number > y_min_m = {self.y_min_m:g} [m]', 'out of range')
+        check_rectangle(self)
 
     def contains(self, x_m: np.ndarray | float, y_m: np.ndarray | float) -> np.ndarray:
         """Whether points lie inside the closed rectangle.
@@ -51,9 +63,7 @@ class Domain:
         numpy.ndarray of bool
             Broadcast shape of the inputs.
         """
-        x = np.asarray(x_m, dtype=float)
-        y = np.asarray(y_m, dtype=float)
-        return (x >= self.x_min_m) & (x <= self.x_max_m) & (y >= self.y_min_m) & (y <= self.y_max_m)
+        return rectangle_contains(self, x_m, y_m)
 
     def grid(self, nx: int, ny: int) -> tuple[np.ndarray, np.ndarray]:
         """Regular grid over the domain, edges included.

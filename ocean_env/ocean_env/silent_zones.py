@@ -8,7 +8,8 @@ from typing import Sequence
 
 import numpy as np
 
-from .schema import FieldError, check_fields, spec
+from .geometry import check_rectangle, rectangle_contains
+from .schema import spec
 
 
 @dataclass(frozen=True)
@@ -34,11 +35,7 @@ class SilentZone:
     y_max_m: float = spec(math.inf, unit='m', allow_inf=True, doc='north edge (> y_min_m, default unbounded)')
 
     def __post_init__(self) -> None:
-        check_fields(self)
-        if not self.x_max_m > self.x_min_m:
-            raise FieldError('x_max_m', self.x_max_m, f'a number > x_min_m = {self.x_min_m:g} [m]', 'out of range')
-        if not self.y_max_m > self.y_min_m:
-            raise FieldError('y_max_m', self.y_max_m, f'a number > y_min_m = {self.y_min_m:g} [m]', 'out of range')
+        check_rectangle(self)
 
     def contains(self, x_m: np.ndarray | float, y_m: np.ndarray | float) -> np.ndarray:
         """Whether points lie in the zone (boundary included).
@@ -53,9 +50,7 @@ class SilentZone:
         numpy.ndarray of bool
             Broadcast shape of the inputs.
         """
-        x = np.asarray(x_m, dtype=float)
-        y = np.asarray(y_m, dtype=float)
-        return (x >= self.x_min_m) & (x <= self.x_max_m) & (y >= self.y_min_m) & (y <= self.y_max_m)
+        return rectangle_contains(self, x_m, y_m)
 
 
 def in_any_zone(zones: Sequence[SilentZone], x_m: np.ndarray | float, y_m: np.ndarray | float) -> np.ndarray:
