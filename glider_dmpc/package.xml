@@ -9,6 +9,7 @@
 
   <exec_depend>glider_msgs</exec_depend>
   <exec_depend>ocean_env</exec_depend>
+  <exec_depend>glider_plant</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <!-- numpy, scipy, osqp, gsw, pyyaml come pinned from requirements.txt (pip), not from rosdep. -->
 

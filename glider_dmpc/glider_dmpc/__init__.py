@@ -1,4 +1,11 @@
-"""Per-glider formation controllers: the enhanced DMPC of Lu et al. (2026), conventional MPC and ADRC, with the node that runs one of them for one glider.
+"""Per-glider formation controllers of Lu et al. (2026): enhanced DMPC, conventional MPC, ADRC.
 
-Skeleton: this package is laid out and builds, but holds no working code yet; see the project's issues for what fills it.
+Work in progress (issue 4). Core building blocks exist and are tested:
+``prediction_model`` (the printed Ad, Bd; DARE terminal weight and gain), ``qp``
+(condensed QP of Eqs. 25-27 with OSQP and DAQP backends), ``observer`` (Eqs. 29-31),
+``tube`` (RPI outer approximation and constraint tightening), ``precompensation``,
+``fallback``, ``rui``, ``blending``, ``modes`` (the mode machine), ``adrc``.
+Not yet: the controller step functions that compose them (reference from the
+leader's prediction, neighbour handling), the conventional-MPC feature switches,
+the benchmark, and the node. No controller can be flown yet.
 """
