@@ -12,6 +12,9 @@ Model (docs/reproduction.md, "Glider plant"):
   to the commanded course, pitch and trim deviations couple into the heading,
   and the speed relaxes to the steady glide speed V cos(xi). The coefficients are
   those whose ZOH reproduces the paper's Ad, Bd (``GliderParameters.from_paper``).
+  The couplings are small-signal: their effect saturates smoothly (tanh) beyond it,
+  so that a pitch deviation cannot out-turn the autopilot and a heading error cannot
+  speed the glider up without bound.
 * Over ground: V_g = V_r + V_c, with V_c the current at the glider.
 * Actuators: commands clamped to Table 1's bounds, then followed at Table 1's slew
   rates (pitch 0.5 deg/s, trim 0.5 mL/s); the engine reverses at its own pump rate.
@@ -375,7 +378,8 @@ class GliderPlant:
             p = self.params
             values = {f.name: getattr(p, f.name) for f in dataclasses.fields(p)}
             values.update(dt_s=dt_s, substeps=p.substeps_per_step, glide_angle_rad=p.glide_angle_rad,
-                          speed_factor=self._speed_factor, table_step_m=self.buoyancy.step_m)
+                          speed_factor=self._speed_factor, table_step_m=self.buoyancy.step_m,
+                          heading_forcing_limit_per_s=p.heading_forcing_limit_per_s)
             self._coef = pack_coefficients(values)
             self._coef_dt_s = dt_s
         return self._coef

@@ -26,10 +26,10 @@ COEF_FIELDS = (
     "heading_trim_coupling_per_ml_s", "speed_heading_coupling_mps2", "speed_time_constant_s",
     "glide_angle_rad", "glide_angle_pitch_gain", "base_buoyancy_ml", "speed_factor",
     "dive_depth_m", "surface_depth_m", "pump_efficiency", "hotel_power_w", "active_power_w",
-    "pitch_energy_j_per_rad", "table_step_m",
+    "pitch_energy_j_per_rad", "table_step_m", "heading_forcing_limit_per_s", "speed_coupling_error_scale",
 )
 (DT, NSUB, PMIN, PMAX, TMIN, TMAX, PSLEW, TSLEW, PUMP, V0, P0, T0, KA, CPV, CPP, CPT, CVP, TAU, XI0, KXI,
- BASE, SF, DIVE_D, SURF_D, ETA, HOTEL, ACTIVE, PITCH_J, TABLE_DZ) = range(len(COEF_FIELDS))
+ BASE, SF, DIVE_D, SURF_D, ETA, HOTEL, ACTIVE, PITCH_J, TABLE_DZ, FMAX, ESCALE) = range(len(COEF_FIELDS))
 
 
 @numba.njit(cache=True)
@@ -70,6 +70,11 @@ def step_kernel(t_s, x, y, depth, psi, v, pitch, trim, engine, phase, energy,
     ka = coef[KA]
     cpv = coef[CPV]
     cvp = coef[CVP]
+    # The identified couplings are small-signal; beyond it their effect saturates (tanh keeps
+    # the linearisation): heading forcing by pitch, trim and speed deviations at fmax, and the
+    # heading error's effect on speed at an error of about escale.
+    fmax = coef[FMAX]
+    escale = coef[ESCALE]
     for i in range(n):
         pc = min(max(pitch_cmd[i], coef[PMIN]), coef[PMAX])
         tc = min(max(trim_cmd[i], coef[TMIN]), coef[TMAX])
@@ -120,23 +125,23 @@ def step_kernel(t_s, x, y, depth, psi, v, pitch, trim, engine, phase, energy,
                 else:
                     vs2, sk2, f2 = vs, sk, f
             e1 = math.sin(p_ - hc)
-            dp1 = f0 - ka * e1 + cpv * v_
-            dv1 = (vs0 - v_) * inv_tau + cvp * e1
+            dp1 = fmax * math.tanh((f0 + cpv * v_) / fmax) - ka * e1
+            dv1 = (vs0 - v_) * inv_tau + cvp * escale * math.tanh(e1 / escale)
             p2 = p_ + 0.5 * h * dp1
             v2 = v_ + 0.5 * h * dv1
             e2 = math.sin(p2 - hc)
-            dp2 = f1 - ka * e2 + cpv * v2
-            dv2 = (vs1 - v2) * inv_tau + cvp * e2
+            dp2 = fmax * math.tanh((f1 + cpv * v2) / fmax) - ka * e2
+            dv2 = (vs1 - v2) * inv_tau + cvp * escale * math.tanh(e2 / escale)
             p3 = p_ + 0.5 * h * dp2
             v3 = v_ + 0.5 * h * dv2
             e3 = math.sin(p3 - hc)
-            dp3 = f1 - ka * e3 + cpv * v3
-            dv3 = (vs1 - v3) * inv_tau + cvp * e3
+            dp3 = fmax * math.tanh((f1 + cpv * v3) / fmax) - ka * e3
+            dv3 = (vs1 - v3) * inv_tau + cvp * escale * math.tanh(e3 / escale)
             p4 = p_ + h * dp3
             v4 = v_ + h * dv3
             e4 = math.sin(p4 - hc)
-            dp4 = f2 - ka * e4 + cpv * v4
-            dv4 = (vs2 - v4) * inv_tau + cvp * e4
+            dp4 = fmax * math.tanh((f2 + cpv * v4) / fmax) - ka * e4
+            dv4 = (vs2 - v4) * inv_tau + cvp * escale * math.tanh(e4 / escale)
             w = h / 6.0
             xi_ += w * (v_ * math.cos(p_) + 2.0 * (v2 * math.cos(p2) + v3 * math.cos(p3)) + v4 * math.cos(p4)) \
                 + h * cx[i]

@@ -62,6 +62,12 @@ class GliderParameters:
     glide_angle_pitch_gain: float = 0.0         # d(glide angle)/d(pitch), sets b21
     base_buoyancy_ml: float = 0.0               # engine volume besides the trim, sets b22
     reference_area_m2: float = 0.0              # S of the force balance, sets v at u0
+    # Large-signal limits of the identified couplings (docs/reproduction.md): the heading
+    # forcing by pitch, trim and speed deviations saturates at this fraction of the
+    # autopilot's authority (so the autopilot always keeps the course within about 17 deg),
+    # and the heading error's effect on speed saturates near this heading error.
+    heading_forcing_fraction_of_autopilot: float = 0.3
+    speed_coupling_error_scale: float = math.sin(math.radians(5.0))
 
     # --- Depth-dependent buoyancy (Section 2.1) ------------------------------
     hull_volume_l: float = 0.0                  # V0 = mass / surface density
@@ -93,6 +99,11 @@ class GliderParameters:
     def glide_angle_rad(self) -> float:
         """Steady glide path angle below the horizontal: tan(xi) = K_D / K_L."""
         return math.atan2(self.drag_coefficient, self.lift_coefficient)
+
+    @property
+    def heading_forcing_limit_per_s(self) -> float:
+        """Largest heading rate the pitch, trim and speed couplings can force (rad/s)."""
+        return self.heading_forcing_fraction_of_autopilot * self.autopilot_gain_per_s
 
     @property
     def force_coefficient(self) -> float:
@@ -146,7 +157,8 @@ class GliderParameters:
         positive = ("length_m", "diameter_m", "mass_kg", "drag_coefficient", "lift_coefficient",
                     "pitch_slew_rad_per_s", "trim_slew_ml_per_s", "inflection_pump_ml_per_s",
                     "speed_time_constant_s", "reference_area_m2", "hull_volume_l", "pump_efficiency",
-                    "battery_capacity_j", "dive_depth_m")
+                    "battery_capacity_j", "dive_depth_m", "heading_forcing_fraction_of_autopilot",
+                    "speed_coupling_error_scale")
         for name in positive:
             if getattr(self, name) <= 0:
                 raise ValueError(f"GliderParameters.{name} = {getattr(self, name)!r}: must be > 0"

@@ -362,3 +362,29 @@ def test_battery_fraction_falls_with_energy_drawn():
     assert np.allclose(fraction, np.array([1.0, 0.5]) - end.energy_j / 10.8e6)
     drained = dataclasses.replace(end, energy_j=np.array([2.2e7, 2.2e7]))
     assert np.array_equal(plant.battery_fraction(drained), [0.0, 0.0])
+
+
+def test_large_pitch_deviation_cannot_out_turn_the_autopilot():
+    # Steady state: autopilot_gain sin(e) = forcing <= fraction * autopilot_gain, so |sin e| <= 0.3.
+    plant = GliderPlant(P)
+    state = plant.initial_state([0.0], [0.0], [0.0], depth_m=[200.0])
+    command = dataclasses.replace(plant.nominal_command(1), pitch_cmd_rad=np.array([math.radians(35.0)]))
+    headings = []
+    for _ in range(360):
+        state = plant.step(state, command).state
+        headings.append(state.heading_rad[0])
+    assert max(abs(h) for h in headings) <= math.asin(P.heading_forcing_fraction_of_autopilot) + 1e-6
+    assert abs(headings[-1]) > math.radians(10.0)  # the coupling still acts
+
+
+def test_heading_error_speeds_the_glider_up_only_a_little():
+    # Without the saturation the identified coupling a21 would add tau a21 sin(e), 0.6 m/s at 45 deg.
+    plant = GliderPlant(P)
+    state = plant.initial_state([0.0], [0.0], [0.0], depth_m=[200.0])
+    command = plant.nominal_command(1, heading_rad=math.radians(120.0))
+    top = 0.0
+    for _ in range(120):
+        state = plant.step(state, command).state
+        top = max(top, state.speed_mps[0])
+    bound = 0.35 + P.speed_time_constant_s * P.speed_heading_coupling_mps2 * P.speed_coupling_error_scale
+    assert top <= bound + 0.01

@@ -1,0 +1,435 @@
+"""One glider's formation controller: the enhanced DMPC, or the conventional MPC with its features off.
+
+Composition per step (docs/reproduction.md, "Controllers, part 3"):
+
+1. Own current estimate from the drift between consecutive navigation fixes
+   (ground displacement minus the displacement through the water), low-pass
+   filtered. Never the simulator's field.
+2. Reference: the leader tracks the mission line; a follower's slot is the leader's
+   shared prediction from an earlier step (non-cooperative DMPC: the newest one
+   delivered, its age known, extrapolated past its horizon) plus the formation
+   offset rotated by the track heading. With no prediction ever delivered, the
+   follower holds its planned lateral offset from the track.
+3. Guidance, shared by every controller of the project (the onboard autopilot holds
+   a course): line of sight from the own position to the slot at a look-ahead
+   distance, plus the pre-compensation crab angle of Section 4.1 (enhanced only).
+4. The QP of Eqs. (25)-(27) trims pitch and buoyancy around that course, predicting
+   with the paper's Ad, Bd in the frame of the commanded course, with the
+   disturbance observer's estimate (Eqs. 29-31), weights scaled by eta(RUI).
+5. The mode machine (DORMANT / ACTIVE / FALLBACK / TRANSITION, dwell, blend).
+
+Everything a step needs arrives as arguments: the own navigation fix, the leader's
+shared trajectory as the comms channel delivered it, and the a-priori mission plan.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from glider_dmpc.angles import wrap_to_pi
+from glider_dmpc.command import ActuatorCommand
+from glider_dmpc.fallback import FallbackParameters, fallback_command
+from glider_dmpc.modes import (Mode, ModeCandidates, ModeParameters, decide_mode, initial_mode_state, step_modes)
+from glider_dmpc.observer import DisturbanceObserver, ObserverState
+from glider_dmpc.precompensation import precompensate
+from glider_dmpc.prediction_model import (Q_OUTPUT_DMPC, Q_OUTPUT_MPC, R_INCREMENT_DMPC, R_INCREMENT_MPC,
+                                          prediction_model)
+from glider_dmpc.qp import LinearMpc, MpcConfig, SolverStatus
+from glider_dmpc.rui import RuiParameters, rui_value, weight_scale_eta
+
+NOMINAL_PITCH_RAD = math.radians(3.0)
+NOMINAL_TRIM_ML = 20.0
+
+
+@dataclass(frozen=True)
+class OwnFix:
+    """The glider's own navigation solution at step k (what it knows of itself).
+
+    Attributes
+    ----------
+    t_s : float
+        Simulated time (s).
+    step_index : int
+    x_m, y_m : float
+        Position, mission frame ENU (m).
+    heading_rad : float
+        Heading through water (rad, ENU).
+    speed_mps : float
+        Speed through water (m/s).
+    pitch_rad, trim_ml : float
+        Actuator positions: pitch magnitude (rad), trim buoyancy (mL).
+    """
+
+    t_s: float
+    step_index: int
+    x_m: float
+    y_m: float
+    heading_rad: float
+    speed_mps: float
+    pitch_rad: float
+    trim_ml: float
+
+    def __post_init__(self) -> None:
+        for name in ("t_s", "x_m", "y_m", "heading_rad", "speed_mps", "pitch_rad", "trim_ml"):
+            if not math.isfinite(getattr(self, name)):
+                raise ValueError(f"OwnFix.{name} = {getattr(self, name)!r}: must be finite")
+
+
+@dataclass(frozen=True)
+class SharedTrajectory:
+    """A glider's prediction as delivered by the comms channel.
+
+    Attributes
+    ----------
+    glider_index : int
+        The predicting glider (0-based).
+    step_index : int
+        Step k0 at which it was made; ``positions_m[j]`` is for step k0 + j.
+    positions_m : ndarray, shape (K, 2)
+        Predicted positions, ENU (m), K >= 1.
+    dt_s : float
+        Time between consecutive predictions (s).
+    """
+
+    glider_index: int
+    step_index: int
+    positions_m: np.ndarray
+    dt_s: float
+
+    def __post_init__(self) -> None:
+        positions = np.asarray(self.positions_m, dtype=float)
+        if positions.ndim != 2 or positions.shape[1] != 2 or positions.shape[0] < 1:
+            raise ValueError(f"SharedTrajectory.positions_m has shape {positions.shape}; expected (K, 2), K >= 1")
+        if not np.all(np.isfinite(positions)):
+            raise ValueError("SharedTrajectory.positions_m must be finite")
+
+    def position_at(self, step_index: int) -> np.ndarray:
+        """Position at ``step_index``; extrapolated at the last predicted velocity beyond the horizon."""
+        j = step_index - self.step_index
+        positions = np.asarray(self.positions_m, dtype=float)
+        if j < 0:
+            j = 0
+        if j < positions.shape[0]:
+            return positions[j]
+        velocity = positions[-1] - positions[-2] if positions.shape[0] >= 2 else np.zeros(2)
+        return positions[-1] + velocity * (j - positions.shape[0] + 1)
+
+
+@dataclass(frozen=True)
+class MissionPlan:
+    """A-priori mission data every glider carries.
+
+    Attributes
+    ----------
+    track_origin_m : tuple of float
+        A point of the straight mission track, ENU (m).
+    track_heading_rad : float
+        Direction of the track, ENU yaw (rad).
+    slot_offsets_m : ndarray, shape (N, 2)
+        Formation offsets [forward, left] in the track frame (m), per glider.
+    silent_zones : tuple
+        Objects with ``contains(x_m, y_m)`` (ocean_env.silent_zones.SilentZone).
+    own_index : int
+        This glider (0-based).
+    dt_s : float
+        Control step (s).
+    nominal_speed_mps : float
+        Speed through water at the nominal point (m/s).
+    """
+
+    track_origin_m: tuple[float, float]
+    track_heading_rad: float
+    slot_offsets_m: np.ndarray
+    silent_zones: tuple = ()
+    own_index: int = 0
+    dt_s: float = 10.0
+    nominal_speed_mps: float = 0.35
+
+    def __post_init__(self) -> None:
+        offsets = np.asarray(self.slot_offsets_m, dtype=float)
+        if offsets.ndim != 2 or offsets.shape[1] != 2:
+            raise ValueError(f"MissionPlan.slot_offsets_m has shape {offsets.shape}; expected (N, 2)")
+        if not 0 <= self.own_index < offsets.shape[0]:
+            raise ValueError(f"MissionPlan.own_index = {self.own_index}: must be in [0, {offsets.shape[0] - 1}]")
+        if not (self.dt_s > 0 and self.nominal_speed_mps > 0):
+            raise ValueError("MissionPlan.dt_s and nominal_speed_mps must be > 0")
+
+
+@dataclass(frozen=True)
+class ControllerFeatures:
+    """Each enhancement of the paper as its own switch (ablations; all off = conventional MPC)."""
+
+    precompensation: bool = True
+    adaptive_weight: bool = True
+    blending: bool = True
+    fallback: bool = True
+    disturbance_observer: bool = True
+    trajectory_exchange: bool = True
+    trigger_reading: str = "silent_zone_suspension"
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Configuration of one controller.
+
+    Attributes
+    ----------
+    name : str
+        'enhanced_dmpc' or 'conventional_mpc' (or an ablation's name).
+    features : ControllerFeatures
+    q_output, r_increment : ndarray
+        Q on [x, y, psi] and R on the input increments (Table 1).
+    backend : str
+        QP backend ('daqp' exact dense active set, or 'osqp').
+    los_lookahead_m : float
+        Look-ahead distance of the line-of-sight guidance (m).
+    max_los_angle_rad : float
+        Largest course offset the guidance asks for (rad).
+    current_filter_time_s : float
+        Time constant of the low-pass filter on the drift current estimate (s).
+    """
+
+    name: str = "enhanced_dmpc"
+    features: ControllerFeatures = field(default_factory=ControllerFeatures)
+    q_output: np.ndarray = field(default_factory=lambda: Q_OUTPUT_DMPC.copy())
+    r_increment: np.ndarray = field(default_factory=lambda: R_INCREMENT_DMPC.copy())
+    backend: str = "daqp"
+    los_lookahead_m: float = 800.0
+    max_los_angle_rad: float = math.radians(45.0)
+    current_filter_time_s: float = 600.0
+    rui: RuiParameters = field(default_factory=RuiParameters)
+    fallback: FallbackParameters = field(default_factory=FallbackParameters)
+
+
+def enhanced_dmpc_config(**overrides) -> ControllerConfig:
+    """The paper's method: every enhancement on, Q = diag(12, 12, 6), R = diag(0.08, 0.08)."""
+    return dataclasses.replace(ControllerConfig(), **overrides)
+
+
+def conventional_mpc_config(**overrides) -> ControllerConfig:
+    """The baseline: same model, horizons, limits, guidance and information; enhancements off.
+
+    Q = diag(10, 10, 5), R = diag(0.1, 0.1) (Table 1). It keeps the trajectory exchange
+    (both are distributed over the same comms) and the disturbance observer (a
+    standard offset-free MPC ingredient); it has no pre-compensation, no RUI or
+    adaptive weight, no blending, no fallback, and the static silent-zone boundary.
+    """
+    features = ControllerFeatures(precompensation=False, adaptive_weight=False, blending=False, fallback=False,
+                                  trigger_reading="static_boundary")
+    base = ControllerConfig(name="conventional_mpc", features=features, q_output=Q_OUTPUT_MPC.copy(),
+                            r_increment=R_INCREMENT_MPC.copy())
+    return dataclasses.replace(base, **overrides)
+
+
+@dataclass(frozen=True)
+class ControllerOutput:
+    """Everything one step produces (maps onto ControlCommand and PredictedTrajectory).
+
+    Attributes
+    ----------
+    command : ActuatorCommand
+    mode, transition_from_mode : Mode
+    transition_fraction : float
+    rui, weight_scale_eta : float
+    reachable : bool
+    current_estimate_mps : ndarray, shape (2,)
+        Own current estimate [east, north] (m/s).
+    solver_status : SolverStatus
+        SOLVER_NOT_RUN (0) when no optimisation ran.
+    solver_iterations : int
+    solve_time_s : float
+        Wall clock, diagnostic only.
+    predicted_positions_m : ndarray, shape (Np + 1, 2)
+        Own predicted positions from step k, ENU (m): what this glider shares.
+    reference_age_steps : int
+        Age of the leader prediction used (steps); -1 when none was used.
+    """
+
+    command: ActuatorCommand
+    mode: Mode
+    transition_from_mode: Mode
+    transition_fraction: float
+    rui: float
+    weight_scale_eta: float
+    reachable: bool
+    current_estimate_mps: np.ndarray
+    solver_status: SolverStatus
+    solver_iterations: int
+    solve_time_s: float
+    predicted_positions_m: np.ndarray
+    reference_age_steps: int
+
+
+def _rotation(angle_rad: float) -> np.ndarray:
+    c, s = math.cos(angle_rad), math.sin(angle_rad)
+    return np.array([[c, -s], [s, c]])
+
+
+class FormationController:
+    """The controller of one glider (state kept between steps; one ``step`` per control step)."""
+
+    def __init__(self, plan: MissionPlan, config: ControllerConfig | None = None) -> None:
+        self.plan = plan
+        self.config = config if config is not None else enhanced_dmpc_config()
+        f = self.config.features
+        self.model = prediction_model("printed")
+        self.mpc = LinearMpc(self.model, MpcConfig(q_output=np.asarray(self.config.q_output, dtype=float),
+                                                   r_increment=np.asarray(self.config.r_increment, dtype=float)),
+                             backend=self.config.backend)
+        self.horizon = self.mpc.prediction_horizon
+        self.observer = DisturbanceObserver(self.model)
+        self.mode_params = ModeParameters(trigger_reading=f.trigger_reading, rui=self.config.rui,
+                                          blending_enabled=f.blending, fallback_enabled=f.fallback,
+                                          adaptive_weight_enabled=f.adaptive_weight)
+        self._track_rotation = _rotation(plan.track_heading_rad)
+        self._origin = np.asarray(plan.track_origin_m, dtype=float)
+        self._offsets = np.asarray(plan.slot_offsets_m, dtype=float)
+        self._mode_state = initial_mode_state(Mode.ACTIVE)
+        self._observer_state = ObserverState()
+        self._current = np.zeros(2)
+        self._prev_fix: OwnFix | None = None
+        self._prev_frame: tuple[float, np.ndarray] | None = None  # (course, nominal ground velocity)
+        self._prev_input_dev = np.zeros(2)
+        self._last_heading_cmd: float | None = None
+
+    # --- helpers -------------------------------------------------------------------------
+    def _to_track(self, p_enu: np.ndarray) -> np.ndarray:
+        return self._track_rotation.T @ (np.asarray(p_enu, dtype=float) - self._origin)
+
+    def _update_current(self, fix: OwnFix) -> None:
+        prev = self._prev_fix
+        if prev is None or fix.t_s <= prev.t_s:
+            return
+        dt = fix.t_s - prev.t_s
+        ground = np.array([fix.x_m - prev.x_m, fix.y_m - prev.y_m]) / dt
+        water = 0.5 * (prev.speed_mps * np.array([math.cos(prev.heading_rad), math.sin(prev.heading_rad)])
+                       + fix.speed_mps * np.array([math.cos(fix.heading_rad), math.sin(fix.heading_rad)]))
+        alpha = min(1.0, dt / self.config.current_filter_time_s)
+        self._current = self._current + alpha * (ground - water - self._current)
+
+    def _slot_positions(self, k: int, p_own: np.ndarray, leader_index: int,
+                        leader: SharedTrajectory | None) -> tuple[np.ndarray, int]:
+        """Slot positions for steps k .. k + Np, ENU (m), and the age of the leader data used."""
+        n_steps = self.horizon + 1
+        dt = self.plan.dt_s
+        along_dir = self._track_rotation[:, 0]
+        own = self.plan.own_index
+        relative = self._offsets[own] - self._offsets[leader_index]
+        if own == leader_index:
+            # The leader tracks the mission line, advancing at its nominal speed.
+            s_own = self._to_track(p_own)[0]
+            s = s_own + self.plan.nominal_speed_mps * dt * np.arange(n_steps)
+            return self._origin + np.outer(s, along_dir), -1
+        if leader is not None and leader.glider_index == leader_index:
+            age = k - leader.step_index
+            if self.config.features.trajectory_exchange:
+                leader_pos = np.array([leader.position_at(k + j) for j in range(n_steps)])
+            else:
+                # Without the exchange only the leader's position is used, at constant
+                # nominal velocity along the track.
+                start = leader.position_at(k)
+                leader_pos = start + np.outer(np.arange(n_steps) * self.plan.nominal_speed_mps * dt, along_dir)
+            return leader_pos + (self._track_rotation @ relative), age
+        # Nothing from the leader: keep the planned lateral offset from the track.
+        s_own = self._to_track(p_own)[0]
+        s = s_own + self.plan.nominal_speed_mps * dt * np.arange(n_steps)
+        lateral = relative[1]  # the leader is planned on the track line
+        track = np.stack([s, np.full(n_steps, lateral)], axis=1)
+        return self._origin + track @ self._track_rotation.T, -1
+
+    # --- the step ---------------------------------------------------------------------------
+    def step(self, fix: OwnFix, leader_index: int, leader: SharedTrajectory | None = None) -> ControllerOutput:
+        """One control step for step ``fix.step_index``."""
+        plan, cfg, f = self.plan, self.config, self.config.features
+        if not 0 <= leader_index < self._offsets.shape[0]:
+            raise ValueError(f"leader_index = {leader_index}: must be in [0, {self._offsets.shape[0] - 1}]")
+        dt = plan.dt_s
+        v0 = plan.nominal_speed_mps
+        p_own = np.array([fix.x_m, fix.y_m])
+        self._update_current(fix)
+        current = self._current.copy()
+
+        slots, age = self._slot_positions(fix.step_index, p_own, leader_index, leader)
+        # Line-of-sight guidance to the slot's lateral position, a look-ahead ahead.
+        cross_error = self._to_track(slots[0])[1] - self._to_track(p_own)[1]
+        los = max(-cfg.max_los_angle_rad, min(cfg.max_los_angle_rad, math.atan2(cross_error, cfg.los_lookahead_m)))
+        course = wrap_to_pi(plan.track_heading_rad + los)
+        if f.precompensation:
+            pre = precompensate(course, current[0], current[1], v0)
+            crab = float(pre.crab_angle_rad)
+            reachable = bool(pre.reachable)
+        else:
+            crab, reachable = 0.0, True
+        heading_cmd = float(wrap_to_pi(course + crab))
+
+        # Frame of the prediction model: aligned with the commanded course, moving with the
+        # nominal ground velocity (speed v0 along the course plus the own current estimate).
+        heading_rot = _rotation(heading_cmd)
+        ground_nominal = v0 * heading_rot[:, 0] + current
+        steps = np.arange(self.horizon + 1)
+        p_nominal = p_own + np.outer(steps * dt, ground_nominal)
+        x_dev = np.array([0.0, 0.0, float(wrap_to_pi(fix.heading_rad - heading_cmd)), fix.speed_mps - v0])
+
+        # Observer: the measured motion over the last step, in the last step's frame.
+        if f.disturbance_observer and self._prev_fix is not None and self._prev_frame is not None:
+            prev_course, prev_ground = self._prev_frame
+            prev_rot = _rotation(prev_course)
+            moved = prev_rot.T @ (p_own - np.array([self._prev_fix.x_m, self._prev_fix.y_m]) - prev_ground * dt)
+            x_meas = np.array([moved[0], moved[1], float(wrap_to_pi(fix.heading_rad - prev_course)),
+                               fix.speed_mps - v0])
+            updated = self.observer.update(self._observer_state, x_meas, self._prev_input_dev)
+            self._observer_state = dataclasses.replace(updated, x_prev=x_dev.copy())
+        elif f.disturbance_observer and not self._observer_state.initialised:
+            self._observer_state = self.observer.update(self._observer_state, x_dev, self._prev_input_dev)
+        d_hat = self._observer_state.d_hat if f.disturbance_observer else np.zeros(4)
+
+        # RUI: the lateral deviation from the slot at the horizon's end if nothing is done.
+        drift_end = p_own + (fix.speed_mps * np.array([math.cos(fix.heading_rad), math.sin(fix.heading_rad)])
+                             + current) * self.horizon * dt
+        e_p = abs(self._to_track(slots[-1])[1] - self._to_track(drift_end)[1])
+        rui = float(rui_value(e_p, float(np.hypot(*current)), cfg.rui))
+        in_zone = any(bool(zone.contains(fix.x_m, fix.y_m)) for zone in plan.silent_zones)
+        decision = decide_mode(self._mode_state, fix.t_s, in_zone, rui, reachable, self.mode_params)
+
+        dormant = ActuatorCommand(pitch_cmd_rad=fix.pitch_rad, buoyancy_cmd_ml=fix.trim_ml,
+                                  heading_cmd_rad=self._last_heading_cmd if self._last_heading_cmd is not None
+                                  else fix.heading_rad).clipped(self.mode_params.limits)
+        fallback = fallback_command(plan.track_heading_rad, fix.heading_rad, cfg.fallback)
+        active = None
+        status, iterations, solve_time = SolverStatus.NOT_RUN, 0, 0.0
+        predicted = p_nominal
+        if decision.mode == Mode.ACTIVE:
+            eta = float(weight_scale_eta(rui, cfg.rui)) if f.adaptive_weight else 1.0
+            y_ref = np.zeros((self.horizon, 3))
+            deviations = (slots[1:] - p_nominal[1:]) @ heading_rot  # rows: heading-frame [along, across]
+            y_ref[:, :2] = deviations
+            x_term = np.array([deviations[-1, 0], deviations[-1, 1], 0.0, 0.0])
+            u_prev = np.array([fix.pitch_rad - NOMINAL_PITCH_RAD, (fix.trim_ml - NOMINAL_TRIM_ML) / 1000.0])
+            result = self.mpc.solve(x_dev, u_prev, y_ref, x_term, eta, disturbance_dev=d_hat)
+            status, iterations, solve_time = result.status, result.iterations, result.solve_time_s
+            u = result.first_input_dev
+            active = ActuatorCommand(pitch_cmd_rad=NOMINAL_PITCH_RAD + float(u[0]),
+                                     buoyancy_cmd_ml=NOMINAL_TRIM_ML + 1000.0 * float(u[1]),
+                                     heading_cmd_rad=heading_cmd, crab_angle_rad=crab).clipped(self.mode_params.limits)
+            predicted = p_nominal + result.states_dev[:, :2] @ heading_rot.T
+        out = step_modes(self._mode_state, fix.t_s, in_zone, rui, reachable,
+                         ModeCandidates(dormant=dormant, active=active, fallback=fallback), self.mode_params)
+        self._mode_state = out.state
+        command = out.command
+        self._last_heading_cmd = command.heading_cmd_rad
+        self._prev_fix = fix
+        self._prev_frame = (command.heading_cmd_rad, v0 * _rotation(command.heading_cmd_rad)[:, 0] + current)
+        self._prev_input_dev = np.array([command.pitch_cmd_rad - NOMINAL_PITCH_RAD,
+                                         (command.buoyancy_cmd_ml - NOMINAL_TRIM_ML) / 1000.0])
+        if not np.all(np.isfinite(predicted)):
+            predicted = p_nominal
+        return ControllerOutput(command=command, mode=out.mode, transition_from_mode=out.transition_from_mode,
+                                transition_fraction=float(out.transition_fraction), rui=rui,
+                                weight_scale_eta=float(out.weight_scale_eta), reachable=reachable,
+                                current_estimate_mps=current, solver_status=SolverStatus(status),
+                                solver_iterations=int(iterations), solve_time_s=float(solve_time),
+                                predicted_positions_m=predicted, reference_age_steps=int(age))

@@ -1,0 +1,99 @@
+"""The composed controller in closed loop with the real plant (glider_plant), one glider leading.
+
+Oracles: the geometry of the task (a track line, a known uniform current) and the
+mode rules; not the controller's own predictions.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from glider_dmpc.controller import (FormationController, MissionPlan, OwnFix, SharedTrajectory,
+                                    conventional_mpc_config, enhanced_dmpc_config)
+from glider_dmpc.modes import Mode
+from glider_plant.dynamics import GliderPlant, PlantCommand
+from glider_plant.parameters import GliderParameters
+from ocean_env.silent_zones import SilentZone
+
+PARAMS = GliderParameters.from_paper()
+
+
+class Uniform:
+    def __init__(self, east, north):
+        self.east, self.north = east, north
+
+    def velocity(self, x, y, depth, t):
+        out = np.zeros(np.shape(x) + (3,))
+        out[..., 0], out[..., 1] = self.east, self.north
+        return out
+
+
+def fly_leader(config, hours=2.0, current=(0.0, 0.12), zones=()):
+    plant = GliderPlant(PARAMS, current=Uniform(*current))
+    state = plant.initial_state([0.0], [0.0], [0.0])
+    plan = MissionPlan((0.0, 0.0), 0.0, np.zeros((1, 2)), silent_zones=zones)
+    controller = FormationController(plan, config)
+    log = []
+    for k in range(int(hours * 360)):
+        fix = OwnFix(state.t_s, k, state.x_m[0], state.y_m[0], state.heading_rad[0], state.speed_mps[0],
+                     state.pitch_rad[0], state.trim_ml[0])
+        out = controller.step(fix, 0, None)
+        log.append((state.t_s, state.x_m[0], state.y_m[0], out))
+        command = PlantCommand(np.array([out.command.pitch_cmd_rad]), np.array([out.command.buoyancy_cmd_ml]),
+                               np.array([out.command.heading_cmd_rad]), np.array([out.mode != Mode.DORMANT]))
+        state = plant.step(state, command).state
+    return log
+
+
+def test_precompensated_leader_holds_the_track_in_a_cross_current():
+    log = fly_leader(enhanced_dmpc_config())
+    cross = np.array([y for _, _, y, _ in log[-180:]])
+    # Measured: mostly within millimetres; up to about 18 m while the engine reverses at the
+    # ends of a dive (speed through water collapses there for a minute or two).
+    assert np.median(np.abs(cross)) < 1.0 and np.max(np.abs(cross)) < 30.0, np.max(np.abs(cross))
+    # Its own drift estimate finds the true current.
+    assert np.allclose(log[-1][3].current_estimate_mps, [0.0, 0.12], atol=0.005)
+    # Crab into the current: -asin(0.12 / 0.35) for a current at 90 deg to the track.
+    assert log[-1][3].command.crab_angle_rad == pytest.approx(-math.asin(0.12 / 0.35), abs=0.02)
+
+
+def test_conventional_mpc_leader_keeps_an_offset_without_precompensation():
+    log = fly_leader(conventional_mpc_config())
+    cross = np.array([y for _, _, y, _ in log[-180:]])
+    # Line of sight alone balances the cross current only with a standing offset.
+    assert np.mean(cross) > 50.0
+
+
+def test_commands_always_within_table1_limits_and_finite():
+    for config in (enhanced_dmpc_config(), conventional_mpc_config()):
+        for _, _, _, out in fly_leader(config, hours=1.0, current=(0.2, -0.25)):
+            c = out.command
+            assert 0.0 <= c.pitch_cmd_rad <= math.radians(35.0) + 1e-12
+            assert 0.0 <= c.buoyancy_cmd_ml <= 400.0
+            assert -math.pi < c.heading_cmd_rad <= math.pi
+            assert np.all(np.isfinite(out.predicted_positions_m))
+            assert out.predicted_positions_m.shape == (21, 2)
+
+
+def test_dormant_inside_the_silent_zone_and_active_after_it():
+    zone = SilentZone("zone", 600.0, 1400.0)
+    log = fly_leader(enhanced_dmpc_config(), hours=1.5, current=(0.0, 0.05), zones=(zone,))
+    inside = [out.mode for _, x, _, out in log if 700.0 < x < 1300.0]
+    after = [out.mode for _, x, _, out in log if x > 1500.0]
+    assert inside and all(m in (Mode.DORMANT, Mode.TRANSITION) for m in inside)
+    assert Mode.DORMANT in inside
+    assert after and after[-1] == Mode.ACTIVE
+    # No optimisation while dormant.
+    assert all(out.solver_status == 0 for _, x, _, out in log if 800.0 < x < 1200.0 and out.mode == Mode.DORMANT)
+
+
+def test_shared_trajectory_extrapolates_beyond_its_horizon():
+    traj = SharedTrajectory(0, 10, np.array([[0.0, 0.0], [3.0, 1.0], [6.0, 2.0]]), 10.0)
+    assert np.array_equal(traj.position_at(11), [3.0, 1.0])
+    assert np.array_equal(traj.position_at(15), [15.0, 5.0])
+    assert np.array_equal(traj.position_at(5), [0.0, 0.0])
+    with pytest.raises(ValueError):
+        SharedTrajectory(0, 0, np.array([[np.nan, 0.0]]), 10.0)
