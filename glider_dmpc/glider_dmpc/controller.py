@@ -38,7 +38,7 @@ from glider_dmpc.observer import DisturbanceObserver, ObserverState
 from glider_dmpc.precompensation import precompensate
 from glider_dmpc.prediction_model import (Q_OUTPUT_DMPC, Q_OUTPUT_MPC, R_INCREMENT_DMPC, R_INCREMENT_MPC,
                                           prediction_model)
-from glider_dmpc.qp import LinearMpc, MpcConfig, SolverStatus
+from glider_dmpc.qp import LinearMpc, MpcConfig, MpcLimits, SolverStatus
 from glider_dmpc.rui import RuiParameters, rui_value, weight_scale_eta
 
 NOMINAL_PITCH_RAD = math.radians(3.0)
@@ -191,6 +191,11 @@ class ControllerConfig:
         Largest course offset the guidance asks for (rad).
     current_filter_time_s : float
         Time constant of the low-pass filter on the drift current estimate (s).
+    limits : MpcLimits
+        Actuator limits of Table 1 and the output bounds of the QP. The heading
+        deviation from the commanded course is bounded at 10 deg and the speed to
+        [0.2, 0.5] m/s: the region where the plant's couplings are the linear model's
+        (docs/reproduction.md, "Controllers, part 3"). The same for every controller.
     """
 
     name: str = "enhanced_dmpc"
@@ -203,6 +208,8 @@ class ControllerConfig:
     current_filter_time_s: float = 600.0
     rui: RuiParameters = field(default_factory=RuiParameters)
     fallback: FallbackParameters = field(default_factory=FallbackParameters)
+    limits: MpcLimits = field(default_factory=lambda: MpcLimits(heading_deviation_max_rad=math.radians(10.0),
+                                                                speed_min_mps=0.2, speed_max_mps=0.5))
 
 
 def enhanced_dmpc_config(**overrides) -> ControllerConfig:
@@ -278,7 +285,8 @@ class FormationController:
         f = self.config.features
         self.model = prediction_model("printed")
         self.mpc = LinearMpc(self.model, MpcConfig(q_output=np.asarray(self.config.q_output, dtype=float),
-                                                   r_increment=np.asarray(self.config.r_increment, dtype=float)),
+                                                   r_increment=np.asarray(self.config.r_increment, dtype=float),
+                                                   limits=self.config.limits),
                              backend=self.config.backend)
         self.horizon = self.mpc.prediction_horizon
         self.observer = DisturbanceObserver(self.model)

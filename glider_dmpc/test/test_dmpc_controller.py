@@ -97,3 +97,35 @@ def test_shared_trajectory_extrapolates_beyond_its_horizon():
     assert np.array_equal(traj.position_at(5), [0.0, 0.0])
     with pytest.raises(ValueError):
         SharedTrajectory(0, 0, np.array([[np.nan, 0.0]]), 10.0)
+
+
+def fly_pair(config, hours=3.0, current=(0.0, 0.12)):
+    """Leader 0 on the track, follower 1 starting 450 m from its slot (400 m back, 400 m left)."""
+    plant = GliderPlant(PARAMS, current=Uniform(*current))
+    offsets = np.array([[0.0, 0.0], [-400.0, 400.0]])
+    state = plant.initial_state([0.0, -600.0], [0.0, 0.0], [0.0, 0.0])
+    controllers = [FormationController(MissionPlan((0.0, 0.0), 0.0, offsets, own_index=i), config) for i in range(2)]
+    shared = None
+    errors = []
+    for k in range(int(hours * 360)):
+        outs = [c.step(OwnFix(state.t_s, k, state.x_m[i], state.y_m[i], state.heading_rad[i], state.speed_mps[i],
+                              state.pitch_rad[i], state.trim_ml[i]), 0, shared)
+                for i, c in enumerate(controllers)]
+        # What the comms channel delivers: the leader's prediction of this step, used at the next.
+        shared = SharedTrajectory(0, k, outs[0].predicted_positions_m, 10.0)
+        command = PlantCommand(*(np.array([getattr(o.command, name) for o in outs])
+                                 for name in ("pitch_cmd_rad", "buoyancy_cmd_ml", "heading_cmd_rad")),
+                               np.array([True, True]))
+        state = plant.step(state, command).state
+        errors.append((state.x_m[1] - (state.x_m[0] - 400.0), state.y_m[1] - (state.y_m[0] + 400.0)))
+    return np.array(errors), outs
+
+
+def test_follower_reaches_its_slot_behind_the_leader():
+    errors, outs = fly_pair(enhanced_dmpc_config())
+    assert np.hypot(*errors[0]) > 300.0
+    last_hour = np.hypot(errors[-360:, 0], errors[-360:, 1])
+    # Measured: within 10 m of the slot after about 1 h, then within centimetres but for
+    # brief excursions at the dive's turns.
+    assert np.median(last_hour) < 2.0 and np.max(last_hour) < 30.0, (np.median(last_hour), np.max(last_hour))
+    assert outs[1].reference_age_steps == 1
