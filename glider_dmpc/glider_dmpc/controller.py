@@ -179,7 +179,9 @@ class ControllerConfig:
     Attributes
     ----------
     name : str
-        'enhanced_dmpc' or 'conventional_mpc' (or an ablation's name).
+        'enhanced_dmpc', 'conventional_mpc', 'adrc' (or an ablation's name).
+    law : str
+        The ACTIVE mode's law: 'qp' (the MPC of Eqs. 25-27) or 'adrc' (Table 3).
     features : ControllerFeatures
     q_output, r_increment : ndarray
         Q on [x, y, psi] and R on the input increments (Table 1).
@@ -199,6 +201,7 @@ class ControllerConfig:
     """
 
     name: str = "enhanced_dmpc"
+    law: str = "qp"
     features: ControllerFeatures = field(default_factory=ControllerFeatures)
     q_output: np.ndarray = field(default_factory=lambda: Q_OUTPUT_DMPC.copy())
     r_increment: np.ndarray = field(default_factory=lambda: R_INCREMENT_DMPC.copy())
@@ -230,6 +233,24 @@ def conventional_mpc_config(**overrides) -> ControllerConfig:
     base = ControllerConfig(name="conventional_mpc", features=features, q_output=Q_OUTPUT_MPC.copy(),
                             r_increment=R_INCREMENT_MPC.copy())
     return dataclasses.replace(base, **overrides)
+
+
+def adrc_config(**overrides) -> ControllerConfig:
+    """The ADRC baseline (Table 3): the same reference, information, limits and silent-zone
+    boundary as the conventional MPC; its own channels map cross-track error to the course and
+    along-track error to buoyancy (docs/reproduction.md, "ADRC baseline")."""
+    features = ControllerFeatures(precompensation=False, adaptive_weight=False, blending=False, fallback=False,
+                                  trigger_reading="static_boundary")
+    return dataclasses.replace(ControllerConfig(name="adrc", law="adrc", features=features), **overrides)
+
+
+def make_controller(plan: "MissionPlan", config: ControllerConfig) -> "FormationController":
+    """The controller of ``config.law`` for one glider."""
+    if config.law == "qp":
+        return FormationController(plan, config)
+    if config.law == "adrc":
+        return AdrcFormationController(plan, config)
+    raise ValueError(f"ControllerConfig.law = {config.law!r}: allowed 'qp', 'adrc'")
 
 
 @dataclass(frozen=True)
@@ -349,6 +370,26 @@ class FormationController:
         track = np.stack([s, np.full(n_steps, lateral)], axis=1)
         return self._origin + track @ self._track_rotation.T, -1
 
+    def _active_command(self, fix: OwnFix, slots: np.ndarray, p_nominal: np.ndarray, heading_rot: np.ndarray,
+                        heading_cmd: float, crab: float, x_dev: np.ndarray, d_hat: np.ndarray, eta: float):
+        """The ACTIVE mode's law: the QP of Eqs. (25)-(27) trimming pitch and buoyancy.
+
+        Returns the command, the solver status, iterations, solve time and the predicted
+        positions (Np + 1, 2).
+        """
+        y_ref = np.zeros((self.horizon, 3))
+        deviations = (slots[1:] - p_nominal[1:]) @ heading_rot  # rows: heading-frame [along, across]
+        y_ref[:, :2] = deviations
+        x_term = np.array([deviations[-1, 0], deviations[-1, 1], 0.0, 0.0])
+        u_prev = np.array([fix.pitch_rad - NOMINAL_PITCH_RAD, (fix.trim_ml - NOMINAL_TRIM_ML) / 1000.0])
+        result = self.mpc.solve(x_dev, u_prev, y_ref, x_term, eta, disturbance_dev=d_hat)
+        u = result.first_input_dev
+        command = ActuatorCommand(pitch_cmd_rad=NOMINAL_PITCH_RAD + float(u[0]),
+                                  buoyancy_cmd_ml=NOMINAL_TRIM_ML + 1000.0 * float(u[1]),
+                                  heading_cmd_rad=heading_cmd, crab_angle_rad=crab).clipped(self.mode_params.limits)
+        predicted = p_nominal + result.states_dev[:, :2] @ heading_rot.T
+        return command, result.status, result.iterations, result.solve_time_s, predicted
+
     # --- the step ---------------------------------------------------------------------------
     def step(self, fix: OwnFix, leader_index: int, leader: SharedTrajectory | None = None) -> ControllerOutput:
         """One control step for step ``fix.step_index``."""
@@ -412,18 +453,8 @@ class FormationController:
         predicted = p_nominal
         if decision.mode == Mode.ACTIVE:
             eta = float(weight_scale_eta(rui, cfg.rui)) if f.adaptive_weight else 1.0
-            y_ref = np.zeros((self.horizon, 3))
-            deviations = (slots[1:] - p_nominal[1:]) @ heading_rot  # rows: heading-frame [along, across]
-            y_ref[:, :2] = deviations
-            x_term = np.array([deviations[-1, 0], deviations[-1, 1], 0.0, 0.0])
-            u_prev = np.array([fix.pitch_rad - NOMINAL_PITCH_RAD, (fix.trim_ml - NOMINAL_TRIM_ML) / 1000.0])
-            result = self.mpc.solve(x_dev, u_prev, y_ref, x_term, eta, disturbance_dev=d_hat)
-            status, iterations, solve_time = result.status, result.iterations, result.solve_time_s
-            u = result.first_input_dev
-            active = ActuatorCommand(pitch_cmd_rad=NOMINAL_PITCH_RAD + float(u[0]),
-                                     buoyancy_cmd_ml=NOMINAL_TRIM_ML + 1000.0 * float(u[1]),
-                                     heading_cmd_rad=heading_cmd, crab_angle_rad=crab).clipped(self.mode_params.limits)
-            predicted = p_nominal + result.states_dev[:, :2] @ heading_rot.T
+            active, status, iterations, solve_time, predicted = self._active_command(
+                fix, slots, p_nominal, heading_rot, heading_cmd, crab, x_dev, d_hat, eta)
         out = step_modes(self._mode_state, fix.t_s, in_zone, rui, reachable,
                          ModeCandidates(dormant=dormant, active=active, fallback=fallback), self.mode_params)
         self._mode_state = out.state
@@ -441,3 +472,23 @@ class FormationController:
                                 current_estimate_mps=current, solver_status=SolverStatus(status),
                                 solver_iterations=int(iterations), solve_time_s=float(solve_time),
                                 predicted_positions_m=predicted, reference_age_steps=int(age))
+
+
+class AdrcFormationController(FormationController):
+    """The ADRC baseline behind the same step interface, reference and mode machine."""
+
+    def __init__(self, plan: MissionPlan, config: ControllerConfig | None = None) -> None:
+        from glider_dmpc.adrc import AdrcConfig, AdrcController
+
+        super().__init__(plan, config if config is not None else adrc_config())
+        self.adrc = AdrcController(AdrcConfig(track_origin_east_m=float(plan.track_origin_m[0]),
+                                              track_origin_north_m=float(plan.track_origin_m[1])))
+
+    def _active_command(self, fix, slots, p_nominal, heading_rot, heading_cmd, crab, x_dev, d_hat, eta):
+        out = self.adrc.step(fix.t_s, fix.x_m, fix.y_m, float(slots[0, 0]), float(slots[0, 1]),
+                             self.plan.track_heading_rad)
+        command = out.command.clipped(self.mode_params.limits)
+        # ADRC predicts nothing: share the course held at the nominal speed in the estimated current.
+        velocity = self.plan.nominal_speed_mps * _rotation(command.heading_cmd_rad)[:, 0] + self._current
+        predicted = np.array([fix.x_m, fix.y_m]) + np.outer(np.arange(self.horizon + 1) * self.plan.dt_s, velocity)
+        return command, SolverStatus.NOT_RUN, 0, 0.0, predicted

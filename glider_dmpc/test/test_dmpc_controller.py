@@ -11,8 +11,9 @@ import math
 import numpy as np
 import pytest
 
-from glider_dmpc.controller import (FormationController, MissionPlan, OwnFix, SharedTrajectory,
-                                    conventional_mpc_config, enhanced_dmpc_config)
+from glider_dmpc.controller import (AdrcFormationController, FormationController, MissionPlan, OwnFix,
+                                    SharedTrajectory, adrc_config, conventional_mpc_config, enhanced_dmpc_config,
+                                    make_controller)
 from glider_dmpc.modes import Mode
 from glider_plant.dynamics import GliderPlant, PlantCommand
 from glider_plant.parameters import GliderParameters
@@ -35,7 +36,7 @@ def fly_leader(config, hours=2.0, current=(0.0, 0.12), zones=()):
     plant = GliderPlant(PARAMS, current=Uniform(*current))
     state = plant.initial_state([0.0], [0.0], [0.0])
     plan = MissionPlan((0.0, 0.0), 0.0, np.zeros((1, 2)), silent_zones=zones)
-    controller = FormationController(plan, config)
+    controller = make_controller(plan, config)
     log = []
     for k in range(int(hours * 360)):
         fix = OwnFix(state.t_s, k, state.x_m[0], state.y_m[0], state.heading_rad[0], state.speed_mps[0],
@@ -68,7 +69,7 @@ def test_conventional_mpc_leader_keeps_an_offset_without_precompensation():
 
 
 def test_commands_always_within_table1_limits_and_finite():
-    for config in (enhanced_dmpc_config(), conventional_mpc_config()):
+    for config in (enhanced_dmpc_config(), conventional_mpc_config(), adrc_config()):
         for _, _, _, out in fly_leader(config, hours=1.0, current=(0.2, -0.25)):
             c = out.command
             assert 0.0 <= c.pitch_cmd_rad <= math.radians(35.0) + 1e-12
@@ -104,7 +105,7 @@ def fly_pair(config, hours=3.0, current=(0.0, 0.12)):
     plant = GliderPlant(PARAMS, current=Uniform(*current))
     offsets = np.array([[0.0, 0.0], [-400.0, 400.0]])
     state = plant.initial_state([0.0, -600.0], [0.0, 0.0], [0.0, 0.0])
-    controllers = [FormationController(MissionPlan((0.0, 0.0), 0.0, offsets, own_index=i), config) for i in range(2)]
+    controllers = [make_controller(MissionPlan((0.0, 0.0), 0.0, offsets, own_index=i), config) for i in range(2)]
     shared = None
     errors = []
     for k in range(int(hours * 360)):
@@ -129,3 +130,15 @@ def test_follower_reaches_its_slot_behind_the_leader():
     # brief excursions at the dive's turns.
     assert np.median(last_hour) < 2.0 and np.max(last_hour) < 30.0, (np.median(last_hour), np.max(last_hour))
     assert outs[1].reference_age_steps == 1
+
+
+def test_adrc_behind_the_same_interface():
+    plan = MissionPlan((0.0, 0.0), 0.0, np.zeros((1, 2)))
+    assert isinstance(make_controller(plan, adrc_config()), AdrcFormationController)
+    assert type(make_controller(plan, enhanced_dmpc_config())) is FormationController
+    with pytest.raises(ValueError, match="law"):
+        make_controller(plan, adrc_config(law="pid"))
+    errors, outs = fly_pair(adrc_config(), hours=3.0)
+    # The ADRC follower closes on its slot too (its c = 0.9 leaves a residual).
+    assert np.hypot(*errors[-1]) < 0.5 * np.hypot(*errors[0])
+    assert all(o.solver_status == 0 for o in outs)
