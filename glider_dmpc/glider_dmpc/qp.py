@@ -11,7 +11,10 @@ Problem (all in deviations from the nominal point, see ``prediction_model``):
     v in [0.1, 0.6] m/s, |psi| <= 60 deg over x_1..x_Np (tightened by X - Z),
 
 with s_P = 1 (or eta, ``MpcConfig.scale_terminal_with_eta``). The decision
-variables are the 2 Nc input increments.
+variables are the 2 Nc input increments and, with soft output bounds (the default,
+``MpcConfig.soft_output_constraints``), one non-negative slack per output channel
+(psi, v) shared over the horizon, penalised by an exact L1 plus a small L2 term; the
+input and increment bounds stay hard.
 
 Conditioning. The raw condensed Hessian in du has a condition number of about
 3.9e7 with the DMPC weights (20 steps of position integration against a small
@@ -31,13 +34,12 @@ constraint matrix never change):
   what matters to it is how the constraint rows look, and the Cholesky change turns
   the increment box into dense, nearly parallel rows.
 
-OSQP accuracy. OSQP's solution is made exact where it can be verified: (1) when
-the unconstrained minimiser is feasible it is returned without calling OSQP; (2)
-after every OSQP solve (solved, inaccurate or at the iteration limit) the active
-set that OSQP's duals indicate is solved exactly (KKT system) and accepted only
-if it is primal feasible with multipliers of the right sign, which for a convex
-QP proves optimality. OSQP's own polish sometimes fails, or succeeds on a slightly
-wrong active set (seen: 1e-6 off).
+Exactness. (1) When the zero-slack minimiser is feasible it is returned without
+calling any solver (``LinearMpc``). (2) Every 25 OSQP iterations the active set that
+OSQP's duals indicate is solved exactly (KKT system) and accepted only if it is primal
+feasible with multipliers of the right sign, which for a convex QP proves optimality;
+an unverified OSQP point is reported SOLVED_INACCURATE and not used. OSQP's own polish
+sometimes fails, or succeeds on a slightly wrong active set (seen: 1e-6 off).
 
 Every constraint row is then normalised to unit 2-norm, so that one primal
 tolerance means the same thing for every row.
@@ -186,6 +188,21 @@ class MpcConfig:
         False (default): eta scales only the stage Q (the paper's Q_adj = eta Q);
         P stays the DARE weight of the nominal Q. True: P is scaled too.
     preconditioning : Preconditioning
+    soft_output_constraints : bool
+        True (default): the [psi, v] bounds are soft, relaxed by one non-negative slack
+        per channel shared over the horizon (s_psi in rad, s_v in m/s: the largest
+        violation of that channel), penalised by l1 * s + l2 * s^2 (an exact penalty:
+        the slack is zero whenever the hard problem is feasible and its multipliers
+        sum to less than l1). Input and increment bounds stay hard (they are
+        physical), so the QP is feasible whenever u_prev lies in the input box.
+        False: hard output bounds (the QP can then be primal infeasible).
+    output_slack_l1_weight : ndarray, shape (2,)
+        l1 on [s_psi, s_v], cost per rad and per m/s. Default 1e9: 70 times the largest
+        multiplier sum measured in a closed loop with +-60 m reference steps (1.4e7 per m/s).
+    output_slack_l2_weight : ndarray, shape (2,)
+        l2 on [s_psi, s_v], cost per rad^2 and per (m/s)^2 (> 0). Default l1 / range
+        (range 2.09 rad and 0.5 m/s): the quadratic term equals the linear one only
+        at a violation of the whole range.
     """
 
     prediction_horizon: int = 20
@@ -195,16 +212,25 @@ class MpcConfig:
     limits: MpcLimits = field(default_factory=MpcLimits)
     scale_terminal_with_eta: bool = False
     preconditioning: Preconditioning = Preconditioning.AUTO
+    soft_output_constraints: bool = True
+    output_slack_l1_weight: np.ndarray = field(default_factory=lambda: np.array([1e9, 1e9]))
+    output_slack_l2_weight: np.ndarray = field(
+        default_factory=lambda: np.array([1e9 / np.deg2rad(120.0), 1e9 / 0.5]))
 
     def __post_init__(self) -> None:
         if not (1 <= self.control_horizon <= self.prediction_horizon):
             raise ValueError('need 1 <= control_horizon <= prediction_horizon')
-        for name, shape in (('q_output', (OUTPUT_DIM, OUTPUT_DIM)), ('r_increment', (INPUT_DIM, INPUT_DIM))):
+        for name, shape in (('q_output', (OUTPUT_DIM, OUTPUT_DIM)), ('r_increment', (INPUT_DIM, INPUT_DIM)),
+                            ('output_slack_l1_weight', (2,)), ('output_slack_l2_weight', (2,))):
             value = np.array(getattr(self, name), dtype=float)
             if value.shape != shape:
                 raise ValueError(f'{name} must have shape {shape}')
             value.setflags(write=False)
             object.__setattr__(self, name, value)
+        if not (np.all(self.output_slack_l1_weight >= 0.0) and np.all(self.output_slack_l2_weight > 0.0)
+                and np.all(np.isfinite(self.output_slack_l1_weight))
+                and np.all(np.isfinite(self.output_slack_l2_weight))):
+            raise ValueError('slack weights must be finite, l1 >= 0 and l2 > 0')
 
 
 @dataclass(frozen=True)
@@ -231,6 +257,11 @@ class QpResult:
         plan shifted by one step when it still satisfies every constraint, else the
         previous input held (clipped into the actuator box).
     backend : str
+    output_slack : ndarray, shape (2,)
+        Largest violation of the [psi (rad), v (m/s)] bounds that the plan accepts
+        (soft constraints; zeros when hard or on fallback).
+    slack_penalty : float
+        l1 s + l2 s^2 of that slack (not included in ``cost``).
     """
 
     status: SolverStatus
@@ -242,6 +273,8 @@ class QpResult:
     cost: float
     is_fallback: bool
     backend: str
+    output_slack: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    slack_penalty: float = 0.0
 
     @property
     def first_input_dev(self) -> np.ndarray:
@@ -256,16 +289,32 @@ class QpResult:
 
 @dataclass(frozen=True)
 class BackendSolution:
-    """What a backend returns: status, solution z (n,) (zeros unless solved), iterations."""
+    """What a backend returns.
+
+    Attributes
+    ----------
+    status : SolverStatus
+    z : ndarray, shape (n,)
+        Solution (zeros unless solved).
+    iterations : int
+    solve_time_s : float
+        Wall-clock time of the backend call (s).
+    y : ndarray, shape (m,), optional
+        Constraint multipliers (positive on an active upper bound), when the backend has them.
+    """
 
     status: SolverStatus
     z: np.ndarray
     iterations: int
     solve_time_s: float
+    y: np.ndarray | None = None
 
 
 class QpBackend(abc.ABC):
-    """min 1/2 z'Hz + q'z s.t. l <= A z <= u, with fixed A and sizes; H may change by value."""
+    """min 1/2 z'Hz + q'z s.t. l <= A z <= u, with fixed A and sizes; H may change by value.
+
+    Bounds of magnitude >= ``INFINITY`` (1e30) mean no bound.
+    """
 
     name = 'abstract'
 
@@ -282,6 +331,11 @@ class QpBackend(abc.ABC):
     def solve(self, gradient: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> BackendSolution:
         """Solve with new q (n,), l, u (m,)."""
 
+    def warm_start(self, z: np.ndarray, y: np.ndarray) -> None:  # noqa: B027 (optional hook)
+        """Primal (n,) and dual (m,) starting point for the next solve (ignored by default)."""
+
+
+INFINITY = 1e30  # OSQP_INFTY and DAQP_INF: a bound this large is no bound
 
 _OSQP_STATUS = {
     1: SolverStatus.SOLVED, 2: SolverStatus.SOLVED_INACCURATE,
@@ -312,100 +366,139 @@ def _triu_values(matrix: np.ndarray) -> np.ndarray:
     return matrix.T[np.tril_indices(matrix.shape[0])]
 
 
+# Settings measured for this QP (docs/reproduction.md, "Controllers, part 2"): raw du
+# variables with OSQP's own Ruiz scaling and adaptive rho (its defaults), termination checked
+# every 5 iterations; the exactness comes from the verified active-set solve (``refine``), not
+# from tight tolerances. The Cholesky variables with scaling off and a fixed or adapted rho
+# were tried and were worse on one-shot random instances (30/60 solved against 53/60).
+OSQP_DEFAULT_SETTINGS = dict(eps_abs=1e-5, eps_rel=1e-5, max_iter=4000, polishing=False, scaling=10,
+                             rho=0.1, sigma=1e-6, adaptive_rho=True, check_termination=5,
+                             check_dualgap=False, warm_starting=True, verbose=False)
+
+
 class OsqpBackend(QpBackend):
     """OSQP, set up once; per step only q, l, u (and P's values when eta changes).
 
     Parameters
     ----------
-    eps_abs, eps_rel : float
-        Termination tolerances (1e-7: the first input must be within 1e-4 of exact).
-    max_iter : int
-    polishing : bool
-        Active-set polishing after ADMM, which makes the solution exact when it succeeds.
+    refine : bool
+        After every ADMM run, solve the equality-constrained QP on the active set that
+        OSQP's duals indicate (KKT system, dense, n <= 12) and accept it only when it
+        is primal feasible with multipliers of the right signs: for a convex QP that
+        proves optimality, so the answer is exact whatever OSQP's tolerances. When the
+        check fails, ADMM continues from its iterate (in chunks of ``refine_chunk``
+        iterations, up to ``max_iter``) and the check is repeated.
+    refine_chunk : int
+        Iterations between active-set checks.
+    **settings
+        OSQP settings overriding ``OSQP_DEFAULT_SETTINGS`` (e.g. rho, scaling,
+        adaptive_rho, adaptive_rho_interval, polishing, eps_abs, max_iter).
     """
 
     name = 'osqp'
 
-    def __init__(self, eps_abs: float = 1e-7, eps_rel: float = 1e-7, max_iter: int = 10000, check_dualgap: bool = True,
-                 polishing: bool = True) -> None:
+    def __init__(self, refine: bool = True, refine_chunk: int = 25, **settings) -> None:
         import osqp  # imported here so that a DAQP-only user does not need it
         self._osqp = osqp
-        self._settings = dict(check_dualgap=check_dualgap, eps_abs=eps_abs, eps_rel=eps_rel, max_iter=max_iter, polishing=polishing,
-                              warm_starting=True, verbose=False)
+        self._settings = dict(OSQP_DEFAULT_SETTINGS)
+        self._settings.update(settings)
+        self._max_iter = int(self._settings['max_iter'])
+        self._refine_on = bool(refine)
+        self._chunk = int(refine_chunk) if refine else self._max_iter
         self._solver = None
         self._n = 0
         self._m = 0
+        self._pending_warm = None
 
     def setup(self, hessian, constraint_matrix, lower, upper):
         self._n = hessian.shape[0]
         self._m = constraint_matrix.shape[0]
         self._a = np.array(constraint_matrix, dtype=float)
-        self._h_factor = scipy.linalg.cho_factor(hessian)
         self._h_full = np.array(hessian, dtype=float)
         self._solver = self._osqp.OSQP()
+        settings = dict(self._settings)
+        settings['max_iter'] = min(self._chunk, self._max_iter)
         self._solver.setup(_dense_csc(hessian, True), np.zeros(self._n), _dense_csc(constraint_matrix, False),
-                           lower, upper, **self._settings)
+                           lower, upper, **settings)
 
     def update_hessian(self, hessian):
         self._solver.update(Px=_triu_values(hessian))
-        self._h_factor = scipy.linalg.cho_factor(hessian)
         self._h_full = np.array(hessian, dtype=float)
+
+    def warm_start(self, z, y):
+        self._pending_warm = (np.asarray(z, dtype=float), np.asarray(y, dtype=float))
 
     def solve(self, gradient, lower, upper):
         start = time.perf_counter()
-        # Exact shortcut: when the unconstrained minimiser is feasible it is the optimum.
-        # OSQP would return its ADMM iterate there (it skips polishing with no active
-        # constraint), off by ~1e-5 on this ill-conditioned Hessian. One triangular solve.
-        z_free = scipy.linalg.cho_solve(self._h_factor, -gradient)
-        az = self._a @ z_free
-        tol = 1e-9 * (1.0 + np.abs(az))
-        if np.all(np.isfinite(z_free)) and np.all(az >= lower - tol) and np.all(az <= upper + tol):
-            return BackendSolution(SolverStatus.SOLVED, z_free, 0, time.perf_counter() - start)
+        iterations = 0
         try:
             self._solver.update(q=gradient, l=lower, u=upper)
-            res = self._solver.solve(raise_error=False)
-        except (ValueError, RuntimeError, self._osqp.OSQPException) as exc:  # noqa: F841 (status says it)
+            if self._pending_warm is not None:
+                self._solver.warm_start(x=self._pending_warm[0], y=self._pending_warm[1])
+                self._pending_warm = None
+            eps = self._settings['eps_abs'], self._settings['eps_rel']
+            tightened, refined = False, None
+            while True:
+                res = self._solver.solve(raise_error=False)
+                iterations += int(res.info.iter)
+                status = _OSQP_STATUS.get(int(res.info.status_val), SolverStatus.ERROR)
+                y = None if res.y is None else np.asarray(res.y, dtype=float)
+                if not self._refine_on or y is None or status not in (
+                        SolverStatus.SOLVED, SolverStatus.SOLVED_INACCURATE, SolverStatus.MAX_ITERATIONS):
+                    break
+                refined = self._refine(y, gradient, lower, upper)
+                if refined is not None:
+                    status, z_ref, y = SolverStatus.SOLVED, refined[0], refined[1]
+                    break
+                if iterations >= self._max_iter:
+                    break
+                if status is not SolverStatus.MAX_ITERATIONS:
+                    # OSQP met its tolerances on a point whose active set does not verify:
+                    # continue from it with 100 times tighter tolerances.
+                    eps = max(eps[0] * 1e-2, 1e-12), max(eps[1] * 1e-2, 1e-12)
+                    self._solver.update_settings(eps_abs=eps[0], eps_rel=eps[1])
+                    tightened = True
+                # Otherwise not yet verified: continue ADMM from its own iterate (warm start is on).
+            if tightened:
+                self._solver.update_settings(eps_abs=self._settings['eps_abs'], eps_rel=self._settings['eps_rel'])
+            if status is SolverStatus.SOLVED and self._refine_on and y is not None and refined is not None:
+                return BackendSolution(SolverStatus.SOLVED, z_ref, iterations, time.perf_counter() - start, y)
+        except (ValueError, RuntimeError, self._osqp.OSQPException):
             self._reset_warm_start()
-            return BackendSolution(SolverStatus.ERROR, np.zeros(self._n), 0, time.perf_counter() - start)
+            return BackendSolution(SolverStatus.ERROR, np.zeros(self._n), iterations, time.perf_counter() - start)
         elapsed = time.perf_counter() - start
-        status = _OSQP_STATUS.get(int(res.info.status_val), SolverStatus.ERROR)
-        iterations = int(res.info.iter)
-        if status in (SolverStatus.MAX_ITERATIONS, SolverStatus.SOLVED_INACCURATE) and res.y is not None:
-            # ADMM identifies the active set long before it meets 1e-7 tolerances; a KKT
-            # point verified on that set (primal feasible, multipliers of the right sign)
-            # is the optimum of this convex QP, whatever the iteration count says.
-            refined = self._refine(None, np.asarray(res.y, dtype=float), gradient, lower, upper)
-            if refined is not None:
-                return BackendSolution(SolverStatus.SOLVED, refined, iterations, time.perf_counter() - start)
         if status in (SolverStatus.SOLVED, SolverStatus.SOLVED_INACCURATE):
             z = np.asarray(res.x, dtype=float)
             if z.shape == (self._n,) and np.all(np.isfinite(z)):
-                # OSQP's polish can fail, or succeed on a slightly wrong active set (seen:
-                # 1e-6 off on near-degenerate rows); a verified exact active-set solve fixes both.
-                refined = self._refine(z, np.asarray(res.y, dtype=float), gradient, lower, upper)
-                if refined is not None:
-                    z, status = refined, SolverStatus.SOLVED
-                return BackendSolution(status, z.copy(), iterations, time.perf_counter() - start)
+                # With ``refine`` on, an unverified ADMM point is only "inaccurate": its relative
+                # tolerances on this QP allow input-bound violations of ~1 % (measured).
+                return BackendSolution(SolverStatus.SOLVED_INACCURATE if self._refine_on else status,
+                                       z.copy(), iterations, elapsed, y)
             status = SolverStatus.NON_FINITE
         # Infeasibility certificates or a diverged iterate are poor warm starts for the next step.
         self._reset_warm_start()
         return BackendSolution(status, np.zeros(self._n), iterations, elapsed)
 
-    def _refine(self, z, y, gradient, lower, upper):
-        """Exact solve on the active set that OSQP's duals point to, when OSQP's polish failed.
+    def _refine(self, y, gradient, lower, upper):
+        """Exact solve on the active set that OSQP's duals point to.
 
-        Returns the refined z when it is primal feasible and its multipliers have the
-        signs of the guessed active set (so it is the optimum), else None.
+        Returns (z, y) when z is primal feasible and its multipliers have the signs of
+        the guessed active set (so it is the optimum), else None.
         """
         if not np.all(np.isfinite(y)):
             return None
         active = np.abs(y) > 1e-7 * max(1.0, float(np.max(np.abs(y))))
         n_act = int(active.sum())
-        if n_act == 0 or n_act > self._n:
+        if n_act > self._n:
             return None
         a_act = self._a[active]
         b_act = np.where(y[active] > 0.0, upper[active], lower[active])
-        kkt = np.block([[self._h_full, a_act.T], [a_act, np.zeros((n_act, n_act))]])
+        if np.any(np.abs(b_act) >= INFINITY):
+            return None
+        kkt = np.zeros((self._n + n_act, self._n + n_act))
+        kkt[:self._n, :self._n] = self._h_full
+        kkt[:self._n, self._n:] = a_act.T
+        kkt[self._n:, :self._n] = a_act
         try:
             sol = np.linalg.solve(kkt, np.concatenate([-gradient, b_act]))
         except np.linalg.LinAlgError:
@@ -415,9 +508,11 @@ class OsqpBackend(QpBackend):
         tol = 1e-9 * (1.0 + np.abs(az))
         if not (np.all(np.isfinite(z_new)) and np.all(az >= lower - tol) and np.all(az <= upper + tol)):
             return None
-        if np.any(lam * np.sign(y[active]) < -1e-9 * max(1.0, float(np.max(np.abs(lam))))):
+        if n_act and np.any(lam * np.sign(y[active]) < -1e-9 * max(1.0, float(np.max(np.abs(lam))))):
             return None
-        return z_new
+        y_new = np.zeros(self._m)
+        y_new[active] = lam
+        return z_new, y_new
 
     def _reset_warm_start(self) -> None:
         try:
@@ -536,6 +631,15 @@ def condense(model: PredictionModel, prediction_horizon: int, control_horizon: i
 class LinearMpc:
     """The MPC of Eqs. (25)-(27) on a linear model, built once and solved per step.
 
+    Everything that does not depend on the step's data (the condensed matrices, the
+    gradient and bound maps, in the solver's variables and row scaling) is computed
+    here once; a step is then two small matrix-vector products, the solver call and
+    the result arrays.
+
+    Decision variables z = [z_du (2 Nc), z_s (2, soft constraints only)], with
+    du = T z_du (preconditioning) and slacks s = sigma z_s, sigma = (2 l2)^-1/2 (so the
+    slack block of the Hessian is 1).
+
     Parameters
     ----------
     model : PredictionModel
@@ -545,21 +649,29 @@ class LinearMpc:
     backend : QpBackend or {'osqp', 'daqp'}
     tightening : Tightening, optional
         Initial tube margins (none by default); change with ``set_tightening``.
+    shift_warm_start : bool
+        Give the backend the previous solution shifted by one step (primal and dual) as
+        its starting point (used by OSQP; DAQP ignores it).
     """
 
     def __init__(self, model: PredictionModel, config: MpcConfig | None = None,
                  terminal: TerminalIngredients | None = None, backend: QpBackend | str = 'osqp',
-                 tightening: Tightening | None = None) -> None:
+                 tightening: Tightening | None = None, shift_warm_start: bool = False) -> None:
         self.model = model
         self.config = config if config is not None else MpcConfig()
         self.terminal = terminal if terminal is not None else terminal_ingredients(
             model, self.config.q_output, self.config.r_increment)
         self.backend = make_backend(backend) if isinstance(backend, str) else backend
+        self.shift_warm_start = bool(shift_warm_start)
         cfg = self.config
         np_, nc, n, m = cfg.prediction_horizon, cfg.control_horizon, STATE_DIM, INPUT_DIM
         self.prediction_horizon, self.control_horizon = np_, nc
         pred = condense(model, np_, nc)
         self.prediction = pred
+        n_du = m * nc
+        self.soft = bool(cfg.soft_output_constraints)
+        n_s = 2 if self.soft else 0
+        self._n_du, self._n_s, self._n_var = n_du, n_s, n_du + n_s
 
         # Cost pieces, with J = 1/2 du' H du + q' du + const and H = 2 (eta H_q + H_r + s_P H_p).
         c_bar = np.kron(np.eye(np_), model.c)
@@ -569,10 +681,7 @@ class LinearMpc:
         self._h_q = 2.0 * cs.T @ q_bar @ cs
         self._h_r = 2.0 * np.kron(np.eye(nc), cfg.r_increment)
         self._h_p = 2.0 * s_last.T @ self.terminal.p @ s_last
-        self._c_bar = c_bar
-        self._q_bar = q_bar
-        self._grad_q = 2.0 * cs.T @ q_bar  # (2Nc, 3Np), times (C X_free - r)
-        self._grad_p = 2.0 * s_last.T @ self.terminal.p  # (2Nc, 4), times (x_Np,free - x_ref)
+        self._c_s = cs
 
         h_nominal = self._hessian_du(1.0)
         self.condition_number_raw = float(np.linalg.cond(h_nominal))
@@ -582,28 +691,104 @@ class LinearMpc:
         self.preconditioning = precond
         if precond is Preconditioning.CHOLESKY:
             chol = scipy.linalg.cholesky(h_nominal, lower=True)
-            self._t = scipy.linalg.solve_triangular(chol, np.eye(m * nc), lower=True).T  # L^-T
+            self._t = scipy.linalg.solve_triangular(chol, np.eye(n_du), lower=True).T  # L^-T
         elif precond is Preconditioning.DIAGONAL:
             self._t = np.diag(1.0 / np.sqrt(np.diag(h_nominal)))
         else:
-            self._t = np.eye(m * nc)
+            self._t = np.eye(n_du)
+        self._t_inv = np.linalg.inv(self._t)
+        self._sigma = 1.0 / np.sqrt(2.0 * cfg.output_slack_l2_weight) if self.soft else np.zeros(0)
 
-        # Constraint rows in du: increments, absolute inputs u_0..u_{Nc-1}, then [psi, v] of x_1..x_Np.
+        # Data vector v = [x (4), u_prev (2), d (4), r (3 Np), x_term (4)].
+        n_data = 2 * n + m + OUTPUT_DIM * np_ + n
+        self._n_data = n_data
+        sl_x, sl_u, sl_d = slice(0, n), slice(n, n + m), slice(n + m, 2 * n + m)
+        sl_r, sl_t = slice(2 * n + m, 2 * n + m + OUTPUT_DIM * np_), slice(n_data - n, n_data)
+        self._slices = (sl_x, sl_u, sl_d, sl_r, sl_t)
+        free_map = np.zeros((n * np_, n_data))  # X_free = free_map @ v
+        free_map[:, sl_x], free_map[:, sl_u], free_map[:, sl_d] = pred.phi, pred.g_prev, pred.g_dist
+        self._free_map = free_map
+        err_map = c_bar @ free_map  # C X_free - r
+        err_map[:, sl_r] -= np.eye(OUTPUT_DIM * np_)
+        term_map = free_map[-n:].copy()  # x_Np,free - x_term
+        term_map[:, sl_t] -= np.eye(n)
+        # Gradient in z_du: eta * G_q v + s_P * G_p v.
+        self._grad_q_map = self._t.T @ (2.0 * cs.T @ q_bar) @ err_map
+        self._grad_p_map = self._t.T @ (2.0 * s_last.T @ self.terminal.p) @ term_map
+        self._grad_slack = cfg.output_slack_l1_weight * self._sigma if self.soft else np.zeros(0)
+        # For the cost reported with the result: (err, Q) and (terminal error, P).
+        self._err_map, self._term_map = err_map, term_map
+        inputs_map = np.zeros((m * np_, n_data))
+        inputs_map[:, sl_u] = np.tile(np.eye(m), (np_, 1))
+        self._result_map = np.vstack([np.hstack([inputs_map, pred.hold]), np.hstack([free_map, pred.s]),
+                                      np.hstack([err_map, cs]), np.hstack([term_map, s_last])])
+        self._q_bar, self._r_bar = q_bar, np.kron(np.eye(nc), cfg.r_increment)
+        self._diag_weights = bool(np.count_nonzero(q_bar - np.diag(np.diag(q_bar))) == 0
+                                  and np.count_nonzero(self._r_bar - np.diag(np.diag(self._r_bar))) == 0)
+        self._q_diag, self._r_diag = np.diag(q_bar).copy(), np.diag(self._r_bar).copy()
+
+        # Constraint rows in z: increments, absolute inputs u_0..u_{Nc-1}, then [psi, v] of x_1..x_Np
+        # (two-sided when hard; when soft, one lower-only and one upper-only row each, with the
+        # channel's slack, and the slacks' own s >= 0).
         out_rows = np.array([[n * i + IX_PSI, n * i + IX_V] for i in range(np_)]).ravel()
         self._out_rows = out_rows
-        a_du = np.vstack([np.eye(m * nc), pred.hold[:m * nc], pred.s[out_rows]])
-        a_z = a_du @ self._t
+        a_out = pred.s[out_rows] @ self._t
+        blocks = [np.hstack([self._t, np.zeros((n_du, n_s))]),
+                  np.hstack([pred.hold[:n_du] @ self._t, np.zeros((n_du, n_s))])]
+        if self.soft:
+            chan = np.tile(np.diag(self._sigma), (np_, 1))  # (2 Np, 2)
+            blocks += [np.hstack([a_out, chan]), np.hstack([a_out, -chan]),
+                       np.hstack([np.zeros((n_s, n_du)), np.eye(n_s)])]
+        else:
+            blocks += [a_out]
+        a_z = np.vstack(blocks)
         self._row_scale = 1.0 / np.linalg.norm(a_z, axis=1)
         self._a_z = a_z * self._row_scale[:, None]
         self._n_con = a_z.shape[0]
+        self._n_out = 2 * np_
+        # Bounds = const + map @ v (map only through u_prev and X_free's [psi, v] rows).
+        n_con = self._n_con
+        self._bound_map_lower = np.zeros((n_con, n_data))
+        self._bound_map_upper = np.zeros((n_con, n_data))
+        in_rows = slice(n_du, 2 * n_du)
+        for mat in (self._bound_map_lower, self._bound_map_upper):
+            mat[in_rows, sl_u] = -np.tile(np.eye(m), (nc, 1))
+        free_out = free_map[out_rows]
+        o1 = 2 * n_du
+        if self.soft:
+            self._bound_map_lower[o1:o1 + self._n_out] = -free_out
+            self._bound_map_upper[o1 + self._n_out:o1 + 2 * self._n_out] = -free_out
+        else:
+            self._bound_map_lower[o1:] = -free_out
+            self._bound_map_upper[o1:] = -free_out
+        self._bound_map_lower *= self._row_scale[:, None]
+        self._bound_map_upper *= self._row_scale[:, None]
+        self._bound_map = np.vstack([self._bound_map_lower, self._bound_map_upper])  # one product per step
+
+        # Shifted warm start: index maps from the previous solution one step later.
+        self._shift_du = np.zeros((n_du, n_du))  # du_new = shift @ du_old (du_1..du_{Nc-1}, 0)
+        self._shift_du[:n_du - m, m:] = np.eye(n_du - m)
+        row_shift = np.arange(n_con)
+        step_rows = np.arange(n_du).reshape(nc, m)
+        for base in (0, n_du):
+            row_shift[base:base + n_du] = base + np.vstack([step_rows[1:], step_rows[-1:]]).ravel()
+        out_steps = np.arange(self._n_out).reshape(np_, 2)
+        out_shift = np.vstack([out_steps[1:], out_steps[-1:]]).ravel()
+        n_blocks = 2 if self.soft else 1
+        for b in range(n_blocks):
+            row_shift[o1 + b * self._n_out:o1 + (b + 1) * self._n_out] = o1 + b * self._n_out + out_shift
+        self._row_shift = row_shift
+        self._last_z = None
+        self._last_y = None
 
         self._tightening = tightening if tightening is not None else Tightening()
-        self._t_inv = np.linalg.inv(self._t)
+        self._set_bound_constants()
         self._last_inputs = None  # u_0..u_Nc of the last solved plan, for the shifted fallback
         self._eta = 1.0
+        self._set_eta_dependent(1.0)
         h_z = self._hessian_z(1.0)
         self.condition_number_scaled = float(np.linalg.cond(h_z))
-        lower, upper = self._bounds(np.zeros(n), np.zeros(m), np.zeros(n))
+        lower, upper = self._bounds(np.zeros(n_data))
         self.backend.setup(h_z, self._a_z, np.minimum(lower, upper), np.maximum(lower, upper))
 
     # -- building blocks ---------------------------------------------------------------------
@@ -613,19 +798,30 @@ class LinearMpc:
         return 0.5 * (h + h.T)
 
     def _hessian_z(self, eta: float) -> np.ndarray:
-        h = self._t.T @ self._hessian_du(eta) @ self._t
-        return 0.5 * (h + h.T)
+        """Hessian in z, shape (n, n): T' H_du T, and the identity on the slack block."""
+        h = np.eye(self._n_var)
+        h_du = self._t.T @ self._hessian_du(eta) @ self._t
+        h[:self._n_du, :self._n_du] = 0.5 * (h_du + h_du.T)
+        return h
 
-    def hessian_condition_number(self, eta: float = 1.0, scaled: bool = True) -> float:
-        """Condition number of the condensed Hessian in du (scaled=False) or in z."""
-        return float(np.linalg.cond(self._hessian_z(eta) if scaled else self._hessian_du(eta)))
+    def _set_eta_dependent(self, eta: float) -> None:
+        """Everything that depends on eta only: Hessian and the stacked per-step map.
 
-    def _free_states(self, x_dev, u_prev_dev, d_dev) -> np.ndarray:
-        pred = self.prediction
-        return pred.phi @ x_dev + pred.g_prev @ u_prev_dev + pred.g_dist @ d_dev
+        One product ``self._step_map @ v`` (+ constants) gives, for the data v, the gradient
+        in z_du, the zero-slack minimiser z_free, A z_free and both bound vectors.
+        """
+        self._s_p = eta if self.config.scale_terminal_with_eta else 1.0
+        h = self._hessian_z(eta)
+        self._h_z = h
+        n_du, m_con = self._n_du, self._n_con
+        h_du_inv = np.linalg.inv(h[:n_du, :n_du])
+        grad_map = eta * self._grad_q_map + self._s_p * self._grad_p_map
+        z_free_map = -h_du_inv @ grad_map
+        az_free_map = self._a_z[:, :n_du] @ z_free_map
+        self._step_map = np.vstack([grad_map, z_free_map, az_free_map, self._bound_map])
+        self._step_const = np.concatenate([np.zeros(2 * n_du + m_con), self._bound_const])
 
-    def _bounds(self, x_dev, u_prev_dev, d_dev) -> tuple[np.ndarray, np.ndarray]:
-        """Constraint bounds in the scaled rows (m,), lower and upper."""
+    def _set_bound_constants(self) -> None:
         lim, tight, nc, np_ = self.config.limits, self._tightening, self.control_horizon, self.prediction_horizon
         du_max = lim.increment_bound(self.model.sampling_time_s)
         u_lo, u_hi = lim.input_bounds_abs()
@@ -633,14 +829,35 @@ class LinearMpc:
         u_hi = u_hi - self.model.u_nominal - tight.input_margin
         y_lo, y_hi = lim.output_bounds_abs()
         nominal_out = self.model.x_nominal[[IX_PSI, IX_V]]
-        y_lo = y_lo - nominal_out + tight.output_margin
-        y_hi = y_hi - nominal_out - tight.output_margin
-        free_out = self._free_states(x_dev, u_prev_dev, d_dev)[self._out_rows]
-        lower = np.concatenate([np.tile(-du_max, nc), np.tile(u_lo - u_prev_dev, nc),
-                                np.tile(y_lo, np_) - free_out])
-        upper = np.concatenate([np.tile(du_max, nc), np.tile(u_hi - u_prev_dev, nc),
-                                np.tile(y_hi, np_) - free_out])
-        return lower * self._row_scale, upper * self._row_scale
+        y_lo = np.tile(y_lo - nominal_out + tight.output_margin, np_)
+        y_hi = np.tile(y_hi - nominal_out - tight.output_margin, np_)
+        inf = np.full(self._n_out, INFINITY)
+        if self.soft:
+            lo_out = np.concatenate([y_lo, -inf, np.zeros(self._n_s)])
+            hi_out = np.concatenate([inf, y_hi, np.full(self._n_s, INFINITY)])
+        else:
+            lo_out, hi_out = y_lo, y_hi
+        lower = np.concatenate([np.tile(-du_max, nc), np.tile(u_lo, nc), lo_out]) * self._row_scale
+        upper = np.concatenate([np.tile(du_max, nc), np.tile(u_hi, nc), hi_out]) * self._row_scale
+        # Infinite bounds stay exactly +-INFINITY after the row scaling.
+        inf_lo, inf_hi = lower <= -INFINITY * 1e-3 * self._row_scale, upper >= INFINITY * 1e-3 * self._row_scale
+        lower[inf_lo], upper[inf_hi] = -INFINITY, INFINITY
+        self._bound_const = np.concatenate([lower, upper])
+        if hasattr(self, '_step_map'):
+            self._step_const = np.concatenate([np.zeros(2 * self._n_du + self._n_con), self._bound_const])
+        # The box is empty (whatever the data) when the tightening swallowed it.
+        self._box_empty = bool(np.any(u_lo > u_hi) or (not self.soft and np.any(y_lo > y_hi)))
+
+    def hessian_condition_number(self, eta: float = 1.0, scaled: bool = True) -> float:
+        """Condition number of the condensed Hessian in du (scaled=False) or in z."""
+        return float(np.linalg.cond(self._hessian_z(eta)[:self._n_du, :self._n_du] if scaled
+                                    else self._hessian_du(eta)))
+
+    def _bounds(self, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Constraint bounds in the scaled rows, lower (m,) and upper (m,), for the data v."""
+        both = self._bound_map @ v
+        both += self._bound_const
+        return both[:self._n_con], both[self._n_con:]
 
     # -- public ------------------------------------------------------------------------------
     @property
@@ -650,6 +867,7 @@ class LinearMpc:
     def set_tightening(self, tightening: Tightening) -> None:
         """New tube margins; only the bound vectors of later solves change."""
         self._tightening = tightening
+        self._set_bound_constants()
 
     def solve(self, x_dev: np.ndarray, u_prev_dev: np.ndarray, y_ref: np.ndarray,
               x_ref_terminal: np.ndarray, eta: float = 1.0,
@@ -675,47 +893,78 @@ class LinearMpc:
         -------
         QpResult
         """
-        np_, nc, n, m = self.prediction_horizon, self.control_horizon, STATE_DIM, INPUT_DIM
-        x = np.asarray(x_dev, dtype=float).reshape(n)
-        u_prev = np.asarray(u_prev_dev, dtype=float).reshape(m)
-        r = np.asarray(y_ref, dtype=float).reshape(np_, OUTPUT_DIM)
-        x_term = np.asarray(x_ref_terminal, dtype=float).reshape(n)
-        d = np.zeros(n) if disturbance_dev is None else np.asarray(disturbance_dev, dtype=float).reshape(n)
-        eta = float(eta)
-        if not (all(np.all(np.isfinite(a)) for a in (x, u_prev, r, x_term, d)) and np.isfinite(eta)):
-            return self._fallback(SolverStatus.NON_FINITE, x, u_prev, d, r, x_term, eta)
+        sl_x, sl_u, sl_d, sl_r, sl_t = self._slices
+        v = np.empty(self._n_data)
+        try:
+            v[sl_x] = x_dev
+            v[sl_u] = u_prev_dev
+            v[sl_d] = 0.0 if disturbance_dev is None else disturbance_dev
+            v[sl_r] = np.ravel(y_ref)
+            v[sl_t] = x_ref_terminal
+            eta = float(eta)
+        except (ValueError, TypeError) as exc:
+            raise ValueError(f'LinearMpc.solve: data of the wrong shape ({exc})') from exc
+        if not (np.isfinite(v).all() and np.isfinite(eta)):
+            return self._fallback(SolverStatus.NON_FINITE, v, eta)
         if not eta > 0.0:
-            return self._fallback(SolverStatus.ERROR, x, u_prev, d, r, x_term, 1.0)
+            return self._fallback(SolverStatus.ERROR, v, 1.0)
         if eta != self._eta:
-            self.backend.update_hessian(self._hessian_z(eta))
+            self._set_eta_dependent(eta)
+            self.backend.update_hessian(self._h_z)
             self._eta = eta
-        x_free = self._free_states(x, u_prev, d)
-        s_p = eta if self.config.scale_terminal_with_eta else 1.0
-        grad_du = (eta * self._grad_q @ (self._c_bar @ x_free - r.ravel())
-                   + s_p * self._grad_p @ (x_free[-n:] - x_term))
-        lower, upper = self._bounds(x, u_prev, d)
-        if np.any(lower > upper):
+        if self._box_empty:
             # Tightening left an empty box: no solver can help; say so instead of raising.
-            return self._fallback(SolverStatus.PRIMAL_INFEASIBLE, x, u_prev, d, r, x_term, eta)
-        sol = self.backend.solve(self._t.T @ grad_du, lower, upper)
-        if sol.status not in (SolverStatus.SOLVED, SolverStatus.SOLVED_INACCURATE):
-            shifted = self._shifted_plan(u_prev, lower, upper)
+            return self._fallback(SolverStatus.PRIMAL_INFEASIBLE, v, eta)
+        n_du, m_con = self._n_du, self._n_con
+        start = time.perf_counter()
+        step = self._step_map @ v
+        step += self._step_const
+        grad = np.empty(self._n_var)
+        grad[:n_du] = step[:n_du]
+        grad[n_du:] = self._grad_slack
+        z_free_du = step[n_du:2 * n_du]
+        az = step[2 * n_du:2 * n_du + m_con]
+        lower = step[2 * n_du + m_con:2 * n_du + 2 * m_con]
+        upper = step[2 * n_du + 2 * m_con:]
+        # Exact shortcut: when the minimiser with zero slack satisfies every row, it is the
+        # optimum (the slacks' bounds are then the only active rows, with multipliers l1 sigma
+        # >= 0). OSQP would return an ADMM iterate there; DAQP's call is skipped too.
+        tol = 1e-9 * (1.0 + float(np.abs(az).max()))
+        if (az - lower).min() >= -tol and (upper - az).min() >= -tol:
+            z_free = np.zeros(self._n_var)
+            z_free[:n_du] = z_free_du
+            y_free = np.zeros(m_con)
+            if self.soft:
+                y_free[-self._n_s:] = -self._grad_slack  # the slacks' s >= 0 rows (unit rows)
+            sol = BackendSolution(SolverStatus.SOLVED, z_free, 0, time.perf_counter() - start, y_free)
+        else:
+            if self.shift_warm_start and self._last_z is not None:
+                z0 = self._last_z.copy()
+                z0[:n_du] = self._t_inv @ (self._shift_du @ (self._t @ self._last_z[:n_du]))
+                self.backend.warm_start(z0, self._last_y[self._row_shift])
+            sol = self.backend.solve(grad, lower, upper)
+        if sol.status is not SolverStatus.SOLVED:
+            # An inaccurate answer may break the hard input limits: use the fallback instead.
+            self._last_z = None
+            shifted = self._shifted_plan(v[sl_u], lower, upper)
             if shifted is not None:
                 # The previous plan, shifted by one step, still satisfies every constraint of
                 # this step: a safer fallback than holding the input (which may drive the
                 # predicted speed or heading out of bounds).
-                res = self._result(sol.status, shifted, x, u_prev, d, r, x_term, eta, sol.iterations,
-                                   sol.solve_time_s, is_fallback=True)
+                res = self._result(sol.status, shifted, None, v, eta, sol.iterations, sol.solve_time_s,
+                                   is_fallback=True)
                 self._last_inputs = res.inputs_dev[:self.control_horizon + 1].copy()  # the plan now flown
                 return res
-            return self._fallback(sol.status, x, u_prev, d, r, x_term, eta, sol.iterations, sol.solve_time_s)
-        du = self._t @ sol.z
-        result = self._result(sol.status, du, x, u_prev, d, r, x_term, eta, sol.iterations, sol.solve_time_s,
-                              is_fallback=False)
-        if not (np.all(np.isfinite(result.states_dev)) and np.isfinite(result.cost)):
-            return self._fallback(SolverStatus.NON_FINITE, x, u_prev, d, r, x_term, eta, sol.iterations,
-                                  sol.solve_time_s)
+            return self._fallback(sol.status, v, eta, sol.iterations, sol.solve_time_s)
+        du = self._t @ sol.z[:n_du]
+        slack = self._sigma * sol.z[n_du:]
+        result = self._result(sol.status, du, slack, v, eta, sol.iterations, sol.solve_time_s, is_fallback=False)
+        if not (np.isfinite(result.states_dev).all() and np.isfinite(result.cost)):
+            return self._fallback(SolverStatus.NON_FINITE, v, eta, sol.iterations, sol.solve_time_s)
         self._last_inputs = result.inputs_dev[:self.control_horizon + 1].copy()
+        if self.shift_warm_start:
+            self._last_z = sol.z
+            self._last_y = sol.y if sol.y is not None else np.zeros(self._n_con)
         return result
 
     def _shifted_plan(self, u_prev, lower, upper):
@@ -725,39 +974,60 @@ class LinearMpc:
         nc = self.control_horizon
         plan = np.vstack([self._last_inputs[1:nc + 1], self._last_inputs[nc:nc + 1]])[:nc]  # u_1..u_Nc, held
         du = np.diff(np.vstack([u_prev, plan]), axis=0).ravel()
-        az = self._a_z @ (self._t_inv @ du)
+        z = np.zeros(self._n_var)
+        z[:self._n_du] = self._t_inv @ du
+        # With soft output bounds only the hard rows (increments, input box) must hold: slacks
+        # can always absorb the rest.
+        rows = slice(0, 2 * self._n_du) if self.soft else slice(None)
+        az = self._a_z[rows] @ z
         tol = 1e-9 * (1.0 + np.abs(az))
-        if np.all(az >= lower - tol) and np.all(az <= upper + tol):
+        if np.all(az >= lower[rows] - tol) and np.all(az <= upper[rows] + tol):
             return du
         return None
 
-    def _result(self, status, du, x, u_prev, d, r, x_term, eta, iterations, solve_time_s, is_fallback):
+    def _result(self, status, du, slack, v, eta, iterations, solve_time_s, is_fallback):
         np_, nc, n, m = self.prediction_horizon, self.control_horizon, STATE_DIM, INPUT_DIM
-        inputs = np.tile(u_prev, np_) + self.prediction.hold @ du
-        states = np.vstack([x, (self._free_states(x, u_prev, d) + self.prediction.s @ du).reshape(np_, n)])
-        err = states[1:] @ self.model.c.T - r
-        s_p = eta if self.config.scale_terminal_with_eta else 1.0
-        e_term = states[-1] - x_term
-        du2 = du.reshape(nc, m)
-        cost = (eta * np.einsum('ij,jk,ik->', err, self.config.q_output, err)
-                + np.einsum('ij,jk,ik->', du2, self.config.r_increment, du2)
-                + s_p * e_term @ self.terminal.p @ e_term)
-        return QpResult(status=status, input_increments_dev=du2, inputs_dev=inputs.reshape(np_, m),
+        vd = np.empty(self._n_data + self._n_du)
+        vd[:self._n_data] = v
+        vd[self._n_data:] = du
+        out = self._result_map @ vd  # [inputs (2 Np), states x_1..x_Np (4 Np), C x - r (3 Np), x_Np - x_term (4)]
+        i1, i2, i3 = m * np_, (m + n) * np_, (m + n + OUTPUT_DIM) * np_
+        states = np.empty((np_ + 1, n))
+        states[0] = v[:n]
+        states[1:] = out[i1:i2].reshape(np_, n)
+        err, e_term = out[i2:i3], out[i3:]
+        cost = float(eta * ((err * err) @ self._q_diag) + (du * du) @ self._r_diag
+                     + self._s_p_for(eta) * (e_term @ (self.terminal.p @ e_term))) if self._diag_weights else (
+            eta * float(err @ (self._q_bar @ err)) + float(du @ (self._r_bar @ du))
+            + self._s_p_for(eta) * float(e_term @ (self.terminal.p @ e_term)))
+        if slack is None or not slack.any():
+            slack_arr, penalty = np.zeros(2), 0.0
+        else:
+            slack_arr = np.maximum(slack, 0.0)
+            penalty = float(self.config.output_slack_l1_weight @ slack_arr
+                            + self.config.output_slack_l2_weight @ (slack_arr * slack_arr))
+        return QpResult(status=status, input_increments_dev=du.reshape(nc, m), inputs_dev=out[:i1].reshape(np_, m),
                         states_dev=states, iterations=int(iterations), solve_time_s=float(solve_time_s),
-                        cost=float(cost), is_fallback=is_fallback, backend=self.backend.name)
+                        cost=cost, is_fallback=is_fallback, backend=self.backend.name,
+                        output_slack=slack_arr, slack_penalty=penalty)
 
-    def _fallback(self, status, x, u_prev, d, r, x_term, eta, iterations=0, solve_time_s=0.0) -> QpResult:
+    def _s_p_for(self, eta: float) -> float:
+        return eta if self.config.scale_terminal_with_eta else 1.0
+
+    def _fallback(self, status, v, eta, iterations=0, solve_time_s=0.0) -> QpResult:
         """Hold the previous input (clipped to the actuator box); zeros replace non-finite data."""
-        x, u_prev, d, r, x_term = (np.where(np.isfinite(a), a, 0.0) for a in (x, u_prev, d, r, x_term))
+        v = np.where(np.isfinite(v), v, 0.0)
+        sl_u = self._slices[1]
         u_lo, u_hi = self.config.limits.input_bounds_abs()
-        u_hold = np.clip(u_prev, u_lo - self.model.u_nominal, u_hi - self.model.u_nominal)
-        res = self._result(status, np.zeros(INPUT_DIM * self.control_horizon), x, u_hold, d, r, x_term,
-                           eta if np.isfinite(eta) and eta > 0 else 1.0, iterations, solve_time_s,
-                           is_fallback=True)
+        v[sl_u] = np.clip(v[sl_u], u_lo - self.model.u_nominal, u_hi - self.model.u_nominal)
+        eta = eta if np.isfinite(eta) and eta > 0 else 1.0
+        with np.errstate(all='ignore'):
+            res = self._result(status, np.zeros(self._n_du), None, v, eta, iterations, solve_time_s,
+                               is_fallback=True)
         if not (np.all(np.isfinite(res.states_dev)) and np.isfinite(res.cost)):
             # Overflowing data (finite but huge): report the nominal point rather than inf.
             res = QpResult(status=status, input_increments_dev=np.zeros((self.control_horizon, INPUT_DIM)),
-                           inputs_dev=np.tile(u_hold, (self.prediction_horizon, 1)),
+                           inputs_dev=np.tile(v[sl_u], (self.prediction_horizon, 1)),
                            states_dev=np.zeros((self.prediction_horizon + 1, STATE_DIM)),
                            iterations=int(iterations), solve_time_s=float(solve_time_s), cost=0.0,
                            is_fallback=True, backend=self.backend.name)

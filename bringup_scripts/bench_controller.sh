@@ -1,0 +1,31 @@
+#!/usr/bin/env bash
+# Benchmark of the MPC QP: a 9000-step closed loop on the linear model per backend, against
+# an exact reference solve and the same QP built once with cvxpy Parameters. Prints figures.
+set -euo pipefail
+usage() {
+  cat <<'EOF_USAGE'
+Usage: bringup_scripts/bench_controller.sh [--json] [--steps N] [--backends osqp daqp]
+
+Runs glider_dmpc.bench_qp: per backend, a closed loop on the linear prediction model
+(moving reference, slowly varying disturbance), reporting controller time (median, p95,
+max), solver iterations and failures, the largest first-input difference from an exact
+solve, and the cvxpy (Parameters, built once) time and speed ratio.
+
+Options:
+  --json           also print one JSON object on the last line
+  --steps N        closed-loop steps (default 9000)
+  --backends ...   any of: osqp daqp (default both; osqp is the default backend)
+  --help           show this help
+EOF_USAGE
+}
+for arg in "$@"; do
+  case "$arg" in -h|--help) usage; exit 0 ;; esac
+done
+repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+if [ ! -f "$repo/install/setup.bash" ]; then
+  echo "bench_controller.sh: the workspace is not set up; run bringup_scripts/setup.sh first" >&2
+  exit 1
+fi
+# shellcheck disable=SC1091
+. "$repo/bringup_scripts/env.sh"
+exec python -m glider_dmpc.bench_qp "$@"
