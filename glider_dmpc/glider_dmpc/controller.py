@@ -169,6 +169,10 @@ class ControllerFeatures:
     fallback: bool = True
     disturbance_observer: bool = True
     trajectory_exchange: bool = True
+    # Off by default: with the observer's default disturbance box the tube's buoyancy margin
+    # is 50 mL, which puts the paper's own nominal trim (20 mL) outside the tightened input
+    # box (docs/reproduction.md, "Controllers, part 3").
+    tube_tightening: bool = False
     trigger_reading: str = "silent_zone_suspension"
 
 
@@ -229,7 +233,7 @@ def conventional_mpc_config(**overrides) -> ControllerConfig:
     adaptive weight, no blending, no fallback, and the static silent-zone boundary.
     """
     features = ControllerFeatures(precompensation=False, adaptive_weight=False, blending=False, fallback=False,
-                                  trigger_reading="static_boundary")
+                                  tube_tightening=False, trigger_reading="static_boundary")
     base = ControllerConfig(name="conventional_mpc", features=features, q_output=Q_OUTPUT_MPC.copy(),
                             r_increment=R_INCREMENT_MPC.copy())
     return dataclasses.replace(base, **overrides)
@@ -240,7 +244,7 @@ def adrc_config(**overrides) -> ControllerConfig:
     boundary as the conventional MPC; its own channels map cross-track error to the course and
     along-track error to buoyancy (docs/reproduction.md, "ADRC baseline")."""
     features = ControllerFeatures(precompensation=False, adaptive_weight=False, blending=False, fallback=False,
-                                  trigger_reading="static_boundary")
+                                  tube_tightening=False, trigger_reading="static_boundary")
     return dataclasses.replace(ControllerConfig(name="adrc", law="adrc", features=features), **overrides)
 
 
@@ -311,6 +315,18 @@ class FormationController:
                              backend=self.config.backend)
         self.horizon = self.mpc.prediction_horizon
         self.observer = DisturbanceObserver(self.model)
+        if f.tube_tightening:
+            # Section 3.4: nominal bounds tightened by the RPI set of A_K = Ad + Bd K for the
+            # observer's disturbance box W (glider_dmpc.tube; computed once: it depends only
+            # on the model, the weights and W).
+            from glider_dmpc.prediction_model import terminal_ingredients
+            from glider_dmpc.tube import DEFAULT_DISTURBANCE_RATE_BOUND, tube_tightening
+
+            terminal = terminal_ingredients(self.model, np.asarray(self.config.q_output, dtype=float),
+                                            np.asarray(self.config.r_increment, dtype=float))
+            bound = self.observer.componentwise_bound(DEFAULT_DISTURBANCE_RATE_BOUND)
+            self.tube_set, tightening = tube_tightening(terminal, bound)
+            self.mpc.set_tightening(tightening)
         self.mode_params = ModeParameters(trigger_reading=f.trigger_reading, rui=self.config.rui,
                                           blending_enabled=f.blending, fallback_enabled=f.fallback,
                                           adaptive_weight_enabled=f.adaptive_weight)

@@ -6,6 +6,7 @@ mode rules; not the controller's own predictions.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -142,3 +143,18 @@ def test_adrc_behind_the_same_interface():
     # The ADRC follower closes on its slot too (its c = 0.9 leaves a residual).
     assert np.hypot(*errors[-1]) < 0.5 * np.hypot(*errors[0])
     assert all(o.solver_status == 0 for o in outs)
+
+
+def test_tube_tightening_switch_tightens_the_qp_bounds():
+    plan = MissionPlan((0.0, 0.0), 0.0, np.zeros((1, 2)))
+    plain = make_controller(plan, enhanced_dmpc_config())
+    tight = make_controller(plan, enhanced_dmpc_config(
+        features=dataclasses.replace(enhanced_dmpc_config().features, tube_tightening=True)))
+    assert np.all(plain.mpc.tightening.input_margin == 0.0)
+    assert np.all(tight.mpc.tightening.input_margin > 0.0)
+    log = fly_leader(dataclasses.replace(enhanced_dmpc_config(), features=tight.config.features), hours=0.2)
+    # Known limitation (docs/reproduction.md): the tightened buoyancy box starts above the
+    # nominal trim, so from u0 the QP is infeasible; it must say so and fall back safely.
+    first = log[0][3]
+    assert first.solver_status not in (1, 2)
+    assert 0.0 <= first.command.buoyancy_cmd_ml <= 400.0 and np.isfinite(first.command.pitch_cmd_rad)
