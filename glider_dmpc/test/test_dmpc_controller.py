@@ -158,3 +158,31 @@ def test_tube_tightening_switch_tightens_the_qp_bounds():
     first = log[0][3]
     assert first.solver_status not in (1, 2)
     assert 0.0 <= first.command.buoyancy_cmd_ml <= 400.0 and np.isfinite(first.command.pitch_cmd_rad)
+
+
+def test_blackout_uses_the_last_prediction_with_its_age():
+    plant = GliderPlant(PARAMS, current=Uniform(0.0, 0.05))
+    offsets = np.array([[0.0, 0.0], [-400.0, 400.0]])
+    state = plant.initial_state([0.0, -400.0], [0.0, 400.0], [0.0, 0.0])
+    controllers = [make_controller(MissionPlan((0.0, 0.0), 0.0, offsets, own_index=i), enhanced_dmpc_config())
+                   for i in range(2)]
+    delivered = None
+    ages = []
+    for k in range(120):
+        outs = [c.step(OwnFix(state.t_s, k, state.x_m[i], state.y_m[i], state.heading_rad[i], state.speed_mps[i],
+                              state.pitch_rad[i], state.trim_ml[i]), 0, delivered)
+                for i, c in enumerate(controllers)]
+        ages.append(outs[1].reference_age_steps)
+        # Steps 40..79: a blackout, nothing new is delivered.
+        if not 40 <= k < 80:
+            delivered = SharedTrajectory(0, k, outs[0].predicted_positions_m, 10.0)
+        command = PlantCommand(*(np.array([getattr(o.command, name) for o in outs])
+                                 for name in ("pitch_cmd_rad", "buoyancy_cmd_ml", "heading_cmd_rad")),
+                               np.array([True, True]))
+        state = plant.step(state, command).state
+    assert ages[0] == -1 and ages[1] == 1
+    # During the blackout the age grows by one per step, past the 20-step horizon.
+    assert ages[40:81] == list(range(1, 42))
+    assert ages[-1] == 1
+    slot_error = math.hypot(state.x_m[1] - (state.x_m[0] - 400.0), state.y_m[1] - (state.y_m[0] + 400.0))
+    assert slot_error < 50.0
