@@ -21,11 +21,6 @@ EOF_USAGE
 for arg in "$@"; do
   case "$arg" in -h|--help) usage; exit 0 ;; esac
 done
-repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
-if [ ! -f "$repo/install/setup.bash" ]; then
-  echo "bench_controller.sh: the workspace is not set up; run bringup_scripts/setup.sh first" >&2
-  exit 1
-fi
 # shellcheck disable=SC1091
-. "$repo/bringup_scripts/env.sh"
-exec python -m glider_dmpc.bench_qp "$@"
+. "$(dirname "${BASH_SOURCE[0]}")/lib/exec_module.sh"
+exec_module bench_controller.sh glider_dmpc.bench_qp "$@"

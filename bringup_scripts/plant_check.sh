@@ -2,7 +2,6 @@
 # Prints the glider plant's calibration (linearised Ad, Bd vs the paper, steady glide,
 # buoyancy loss, energy per hour, current speed per preset). See --help.
 set -euo pipefail
-repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 case "${1:-}" in
   -h|--help)
     cat <<'EOF_USAGE'
@@ -19,10 +18,6 @@ Exit status: 0, or 2 on a bad argument. Needs bringup_scripts/setup.sh first.
 EOF_USAGE
     exit 0 ;;
 esac
-if [ ! -f "$repo/install/setup.bash" ]; then
-  echo "plant_check.sh: the workspace is not set up; run bringup_scripts/setup.sh first" >&2
-  exit 1
-fi
 # shellcheck disable=SC1091
-. "$repo/bringup_scripts/env.sh"
-exec python -m glider_plant.plant_check "$@"
+. "$(dirname "${BASH_SOURCE[0]}")/lib/exec_module.sh"
+exec_module plant_check.sh glider_plant.plant_check "$@"

@@ -1,7 +1,6 @@
 #!/usr/bin/env bash
 # Scenario files: validate, show with defaults filled in, or locate the shipped ones.
 set -euo pipefail
-repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 case "${1:-}" in
   ""|-h|--help)
     cat <<'EOF_USAGE'
@@ -17,10 +16,6 @@ Writes nothing. Schema: docs/ocean_env.md.
 EOF_USAGE
     [ -n "${1:-}" ] && exit 0 || exit 2 ;;
 esac
-if [ ! -f "$repo/install/setup.bash" ]; then
-  echo "scenario.sh: the workspace is not set up; run bringup_scripts/setup.sh first" >&2
-  exit 1
-fi
 # shellcheck disable=SC1091
-. "$repo/bringup_scripts/env.sh"
-exec python -m ocean_env.scenario_cli "$@"
+. "$(dirname "${BASH_SOURCE[0]}")/lib/exec_module.sh"
+exec_module scenario.sh ocean_env.scenario_cli "$@"
