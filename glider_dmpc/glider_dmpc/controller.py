@@ -197,6 +197,8 @@ class ControllerConfig:
         Largest course offset the guidance asks for (rad).
     current_filter_time_s : float
         Time constant of the low-pass filter on the drift current estimate (s).
+    dwell_s, blend_s : float
+        Dwell time after a mode change and length of the command blend (s); paper: 30, 30.
     limits : MpcLimits
         Actuator limits of Table 1 and the output bounds of the QP. The heading
         deviation from the commanded course is bounded at 10 deg and the speed to
@@ -217,6 +219,8 @@ class ControllerConfig:
     fallback: FallbackParameters = field(default_factory=FallbackParameters)
     limits: MpcLimits = field(default_factory=lambda: MpcLimits(heading_deviation_max_rad=math.radians(10.0),
                                                                 speed_min_mps=0.2, speed_max_mps=0.5))
+    dwell_s: float = 30.0
+    blend_s: float = 30.0
 
 
 def enhanced_dmpc_config(**overrides) -> ControllerConfig:
@@ -328,8 +332,11 @@ class FormationController:
             self.tube_set, tightening = tube_tightening(terminal, bound)
             self.mpc.set_tightening(tightening)
         self.mode_params = ModeParameters(trigger_reading=f.trigger_reading, rui=self.config.rui,
-                                          blending_enabled=f.blending, fallback_enabled=f.fallback,
-                                          adaptive_weight_enabled=f.adaptive_weight)
+                                          dwell_s=self.config.dwell_s,
+                                          blend_duration_s=self.config.blend_s if self.config.blend_s > 0 else 30.0,
+                                          blending_enabled=f.blending and self.config.blend_s > 0.0,
+                                          fallback_enabled=f.fallback, adaptive_weight_enabled=f.adaptive_weight,
+                                          limits=self.config.fallback.limits)
         self._track_rotation = _rotation(plan.track_heading_rad)
         self._origin = np.asarray(plan.track_origin_m, dtype=float)
         self._offsets = np.asarray(plan.slot_offsets_m, dtype=float)

@@ -316,7 +316,8 @@ class RuiParams:
 class FallbackParams:
     """Fallback law when reachability fails (Section 4.1)."""
 
-    k_psi_deg_per_rad: float = spec(15.0, unit='deg/rad', ge=0.0, doc='pitch per radian of heading error')
+    k_psi_rad_per_rad: float = spec(15.0, unit='rad/rad', ge=0.0,
+                                    doc='pitch (rad) per radian of heading error (K_psi = 15, saturating)')
     pitch0_deg: float = spec(3.0, unit='deg', ge=0.0, doc='base pitch theta0')
     buoyancy_ml: float = spec(20.0, unit='mL', ge=0.0, doc='held buoyancy dB0')
 
