@@ -35,9 +35,11 @@ constraint matrix never change):
   the increment box into dense, nearly parallel rows.
 
 Exactness. (1) When the zero-slack minimiser is feasible it is returned without
-calling any solver (``LinearMpc``). (2) Every 25 OSQP iterations the active set that
-OSQP's duals indicate is solved exactly (KKT system) and accepted only if it is primal
-feasible with multipliers of the right sign, which for a convex QP proves optimality;
+calling any solver (``LinearMpc``). (2) After 5, 10, 20, ... (chunks doubling up to 200)
+OSQP iterations the active set that OSQP's duals indicate is solved exactly (KKT system,
+through its Schur complement) and accepted only if it is primal feasible, holds its
+active rows with equality and has multipliers of the right sign, which for a convex QP
+proves optimality;
 an unverified OSQP point is reported SOLVED_INACCURATE and not used. OSQP's own polish
 sometimes fails, or succeeds on a slightly wrong active set (seen: 1e-6 off).
 
@@ -368,8 +370,14 @@ def _triu_values(matrix: np.ndarray) -> np.ndarray:
 
 # Settings measured for this QP (docs/reproduction.md, "Controllers, part 2"): raw du
 # variables with OSQP's own Ruiz scaling and adaptive rho (its defaults), termination checked
-# every 5 iterations; the exactness comes from the verified active-set solve (``refine``), not
-# from tight tolerances. The Cholesky variables with scaling off and a fixed or adapted rho
+# every 5 iterations; the exactness comes from the verified active-set solve (``refine``, after
+# chunks of 5, 10, 20, ... iterations), not from tight tolerances. The chunks must grow beyond
+# adaptive_rho_interval (50): OSQP adapts rho only within one solve() call, and constant
+# 25-iteration chunks (the previous backend) left rho at its initial 0.1 (measured: 338 of 400
+# follower steps failed, against 13 with the doubling chunks). Varying alpha (1.0, 1.8),
+# rho (0.01, 1), sigma (1e-3), adaptive_rho_interval (5, 25), scaling (25) or
+# check_termination (0) changed failures and iterations by no more than the noise; a fixed
+# rho or scaling 0 was much worse. The Cholesky variables with scaling off and a fixed or adapted rho
 # were tried and were worse on one-shot random instances (30/60 solved against 53/60).
 OSQP_DEFAULT_SETTINGS = dict(eps_abs=1e-5, eps_rel=1e-5, max_iter=4000, polishing=False, scaling=10,
                              rho=0.1, sigma=1e-6, adaptive_rho=True, check_termination=5,
@@ -382,14 +390,16 @@ class OsqpBackend(QpBackend):
     Parameters
     ----------
     refine : bool
-        After every ADMM run, solve the equality-constrained QP on the active set that
+        After every ADMM chunk, solve the equality-constrained QP on the active set that
         OSQP's duals indicate (KKT system, dense, n <= 12) and accept it only when it
         is primal feasible with multipliers of the right signs: for a convex QP that
         proves optimality, so the answer is exact whatever OSQP's tolerances. When the
-        check fails, ADMM continues from its iterate (in chunks of ``refine_chunk``
-        iterations, up to ``max_iter``) and the check is repeated.
+        check fails, ADMM continues from its iterate and the check is repeated.
     refine_chunk : int
-        Iterations between active-set checks.
+        ADMM iterations before the first active-set check (default 5). Later chunks
+        double (5, 10, 20, ...) up to ``refine_chunk_max``, until ``max_iter``.
+    refine_chunk_max : int
+        Largest chunk (default 200).
     **settings
         OSQP settings overriding ``OSQP_DEFAULT_SETTINGS`` (e.g. rho, scaling,
         adaptive_rho, adaptive_rho_interval, polishing, eps_abs, max_iter).
@@ -397,36 +407,53 @@ class OsqpBackend(QpBackend):
 
     name = 'osqp'
 
-    def __init__(self, refine: bool = True, refine_chunk: int = 25, **settings) -> None:
+    def __init__(self, refine: bool = True, refine_chunk: int = 5, refine_chunk_max: int = 200,
+                 **settings) -> None:
         import osqp  # imported here so that a DAQP-only user does not need it
         self._osqp = osqp
         self._settings = dict(OSQP_DEFAULT_SETTINGS)
         self._settings.update(settings)
         self._max_iter = int(self._settings['max_iter'])
         self._refine_on = bool(refine)
-        self._chunk = int(refine_chunk) if refine else self._max_iter
+        self._chunk = max(1, int(refine_chunk)) if refine else self._max_iter
+        self._chunk_max = max(self._chunk, int(refine_chunk_max)) if refine else self._max_iter
         self._solver = None
         self._n = 0
         self._m = 0
         self._pending_warm = None
+        self._chunk_now = None
 
     def setup(self, hessian, constraint_matrix, lower, upper):
         self._n = hessian.shape[0]
         self._m = constraint_matrix.shape[0]
         self._a = np.array(constraint_matrix, dtype=float)
-        self._h_full = np.array(hessian, dtype=float)
+        self._set_hessian(hessian)
         self._solver = self._osqp.OSQP()
         settings = dict(self._settings)
         settings['max_iter'] = min(self._chunk, self._max_iter)
+        self._chunk_now = settings['max_iter']
         self._solver.setup(_dense_csc(hessian, True), np.zeros(self._n), _dense_csc(constraint_matrix, False),
                            lower, upper, **settings)
 
+    def _set_hessian(self, hessian):
+        """H and what the active-set check needs from it: H^-1, A H^-1 and A H^-1 A'."""
+        self._h_full = np.array(hessian, dtype=float)
+        self._h_inv = np.linalg.inv(self._h_full)
+        self._h_inv = 0.5 * (self._h_inv + self._h_inv.T)
+        self._a_hinv = self._a @ self._h_inv
+        self._dual_h = self._a_hinv @ self._a.T
+
     def update_hessian(self, hessian):
         self._solver.update(Px=_triu_values(hessian))
-        self._h_full = np.array(hessian, dtype=float)
+        self._set_hessian(hessian)
 
     def warm_start(self, z, y):
         self._pending_warm = (np.asarray(z, dtype=float), np.asarray(y, dtype=float))
+
+    def _set_chunk(self, n):
+        if n != self._chunk_now:
+            self._solver.update_settings(max_iter=int(n))
+            self._chunk_now = n
 
     def solve(self, gradient, lower, upper):
         start = time.perf_counter()
@@ -438,6 +465,9 @@ class OsqpBackend(QpBackend):
                 self._pending_warm = None
             eps = self._settings['eps_abs'], self._settings['eps_rel']
             tightened, refined = False, None
+            chunk = min(self._chunk, self._max_iter)
+            self._set_chunk(chunk)
+            h_inv_g = self._h_inv @ gradient if self._refine_on else None
             while True:
                 res = self._solver.solve(raise_error=False)
                 iterations += int(res.info.iter)
@@ -446,7 +476,7 @@ class OsqpBackend(QpBackend):
                 if not self._refine_on or y is None or status not in (
                         SolverStatus.SOLVED, SolverStatus.SOLVED_INACCURATE, SolverStatus.MAX_ITERATIONS):
                     break
-                refined = self._refine(y, gradient, lower, upper)
+                refined = self._refine(y, gradient, lower, upper, h_inv_g)
                 if refined is not None:
                     status, z_ref, y = SolverStatus.SOLVED, refined[0], refined[1]
                     break
@@ -454,13 +484,21 @@ class OsqpBackend(QpBackend):
                     break
                 if status is not SolverStatus.MAX_ITERATIONS:
                     # OSQP met its tolerances on a point whose active set does not verify:
-                    # continue from it with 100 times tighter tolerances.
+                    # continue from it with 100 times tighter tolerances; at the floor (1e-12),
+                    # stop checking termination so that the chunks run in full (otherwise
+                    # ADMM stops after a few iterations, hundreds of times per solve).
+                    if eps[0] <= 1e-12 and eps[1] <= 1e-12:
+                        self._solver.update_settings(check_termination=0)
                     eps = max(eps[0] * 1e-2, 1e-12), max(eps[1] * 1e-2, 1e-12)
                     self._solver.update_settings(eps_abs=eps[0], eps_rel=eps[1])
                     tightened = True
-                # Otherwise not yet verified: continue ADMM from its own iterate (warm start is on).
+                # Otherwise not yet verified: continue ADMM from its own iterate (warm start is on),
+                # with a chunk twice as long (bounded by refine_chunk_max and max_iter).
+                chunk = min(2 * chunk, self._chunk_max, self._max_iter - iterations)
+                self._set_chunk(chunk)
             if tightened:
-                self._solver.update_settings(eps_abs=self._settings['eps_abs'], eps_rel=self._settings['eps_rel'])
+                self._solver.update_settings(eps_abs=self._settings['eps_abs'], eps_rel=self._settings['eps_rel'],
+                                             check_termination=self._settings['check_termination'])
             if status is SolverStatus.SOLVED and self._refine_on and y is not None and refined is not None:
                 return BackendSolution(SolverStatus.SOLVED, z_ref, iterations, time.perf_counter() - start, y)
         except (ValueError, RuntimeError, self._osqp.OSQPException):
@@ -479,37 +517,51 @@ class OsqpBackend(QpBackend):
         self._reset_warm_start()
         return BackendSolution(status, np.zeros(self._n), iterations, elapsed)
 
-    def _refine(self, y, gradient, lower, upper):
+    def _refine(self, y, gradient, lower, upper, h_inv_g=None):
         """Exact solve on the active set that OSQP's duals point to.
 
-        Returns (z, y) when z is primal feasible and its multipliers have the signs of
-        the guessed active set (so it is the optimum), else None.
+        The KKT system H z + A_a' lam = -g, A_a z = b is solved through its Schur
+        complement (A_a H^-1 A_a') lam = -b - A_a H^-1 g, z = -H^-1 (g + A_a' lam), with
+        H^-1, A H^-1 and A H^-1 A' precomputed. Returns (z, y) when z is primal feasible
+        (every row), the active rows hold with equality and the multipliers have the
+        signs of the guessed active set (so it is the optimum), else None.
         """
-        if not np.all(np.isfinite(y)):
+        ay = np.abs(y)
+        y_max = ay.max()
+        if not np.isfinite(y_max):
             return None
-        active = np.abs(y) > 1e-7 * max(1.0, float(np.max(np.abs(y))))
-        n_act = int(active.sum())
+        if h_inv_g is None:
+            h_inv_g = self._h_inv @ gradient
+        active = np.flatnonzero(ay > 1e-7 * max(1.0, float(y_max)))
+        n_act = active.size
         if n_act > self._n:
             return None
-        a_act = self._a[active]
-        b_act = np.where(y[active] > 0.0, upper[active], lower[active])
-        if np.any(np.abs(b_act) >= INFINITY):
-            return None
-        kkt = np.zeros((self._n + n_act, self._n + n_act))
-        kkt[:self._n, :self._n] = self._h_full
-        kkt[:self._n, self._n:] = a_act.T
-        kkt[self._n:, :self._n] = a_act
-        try:
-            sol = np.linalg.solve(kkt, np.concatenate([-gradient, b_act]))
-        except np.linalg.LinAlgError:
-            return None
-        z_new, lam = sol[:self._n], sol[self._n:]
+        upper_side = y[active] > 0.0
+        b_act = np.where(upper_side, upper[active], lower[active])
+        if n_act:
+            if np.abs(b_act).max() >= INFINITY:
+                return None
+            a_hinv = self._a_hinv[active]
+            try:
+                lam = np.linalg.solve(self._dual_h[np.ix_(active, active)], -b_act - a_hinv @ gradient)
+            except np.linalg.LinAlgError:
+                return None
+            z_new = -h_inv_g - lam @ a_hinv
+        else:
+            lam = np.zeros(0)
+            z_new = -h_inv_g
         az = self._a @ z_new
         tol = 1e-9 * (1.0 + np.abs(az))
-        if not (np.all(np.isfinite(z_new)) and np.all(az >= lower - tol) and np.all(az <= upper + tol)):
+        # Primal feasibility on every row (NaN fails the test).
+        if not (np.maximum(lower - az, az - upper) <= tol).all():
             return None
-        if n_act and np.any(lam * np.sign(y[active]) < -1e-9 * max(1.0, float(np.max(np.abs(lam))))):
-            return None
+        if n_act:
+            # The guessed active rows hold with equality (accuracy of the Schur solve) and the
+            # multipliers have the right signs (>= 0 on upper bounds, <= 0 on lower ones).
+            if not (np.abs(az[active] - b_act) <= tol[active]).all():
+                return None
+            if not (np.where(upper_side, lam, -lam) >= -1e-9 * max(1.0, float(np.abs(lam).max()))).all():
+                return None
         y_new = np.zeros(self._m)
         y_new[active] = lam
         return z_new, y_new
