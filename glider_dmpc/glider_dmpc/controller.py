@@ -169,9 +169,9 @@ class ControllerFeatures:
     fallback: bool = True
     disturbance_observer: bool = True
     trajectory_exchange: bool = True
-    # Off by default: with the observer's default disturbance box the tube's buoyancy margin
-    # is 50 mL, which puts the paper's own nominal trim (20 mL) outside the tightened input
-    # box (docs/reproduction.md, "Controllers, part 3").
+    # Off by default until the evaluation's ablation decides: with the observer's default
+    # disturbance box the margins (50 mL of buoyancy) cost about 15 m of tracking in the
+    # closed-loop tests (docs/reproduction.md, "Controllers, part 3").
     tube_tightening: bool = False
     trigger_reading: str = "silent_zone_suspension"
 

@@ -895,6 +895,14 @@ class LinearMpc:
         inf_lo, inf_hi = lower <= -INFINITY * 1e-3 * self._row_scale, upper >= INFINITY * 1e-3 * self._row_scale
         lower[inf_lo], upper[inf_hi] = -INFINITY, INFINITY
         self._bound_const = np.concatenate([lower, upper])
+        n_du = self._n_du
+        if np.any(tight.input_margin > 0.0):
+            input_scale = self._row_scale[n_du:2 * n_du]
+            self._margin_rows = np.tile(tight.input_margin, nc) * input_scale
+            self._reach_rows = (np.repeat(np.arange(1, nc + 1), du_max.size) * np.tile(du_max, nc)) * input_scale
+        else:
+            self._margin_rows = None
+            self._reach_rows = None
         if hasattr(self, '_step_map'):
             self._step_const = np.concatenate([np.zeros(2 * self._n_du + self._n_con), self._bound_const])
         # The box is empty (whatever the data) when the tightening swallowed it.
@@ -978,6 +986,15 @@ class LinearMpc:
         az = step[2 * n_du:2 * n_du + m_con]
         lower = step[2 * n_du + m_con:2 * n_du + 2 * m_con]
         upper = step[2 * n_du + 2 * m_con:]
+        if self._margin_rows is not None:
+            # Tube margins on the inputs only as far as the increments can reach them from
+            # u_prev: the nominal point may lie inside a margin (the paper's 20 mL against a
+            # 50 mL buoyancy margin), and a box the first input cannot enter makes every step
+            # infeasible. The rows of input j bound u_j - u_prev, reachable within (j+1) du_max.
+            rows = slice(n_du, 2 * n_du)
+            lo, hi = lower[rows], upper[rows]
+            lower[rows] = np.maximum(lo - self._margin_rows, np.minimum(lo, self._reach_rows))
+            upper[rows] = np.minimum(hi + self._margin_rows, np.maximum(hi, -self._reach_rows))
         # Exact shortcut: when the minimiser with zero slack satisfies every row, it is the
         # optimum (the slacks' bounds are then the only active rows, with multipliers l1 sigma
         # >= 0). OSQP would return an ADMM iterate there; DAQP's call is skipped too.

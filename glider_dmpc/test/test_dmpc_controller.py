@@ -152,12 +152,14 @@ def test_tube_tightening_switch_tightens_the_qp_bounds():
         features=dataclasses.replace(enhanced_dmpc_config().features, tube_tightening=True)))
     assert np.all(plain.mpc.tightening.input_margin == 0.0)
     assert np.all(tight.mpc.tightening.input_margin > 0.0)
-    log = fly_leader(dataclasses.replace(enhanced_dmpc_config(), features=tight.config.features), hours=0.2)
-    # Known limitation (docs/reproduction.md): the tightened buoyancy box starts above the
-    # nominal trim, so from u0 the QP is infeasible; it must say so and fall back safely.
-    first = log[0][3]
-    assert first.solver_status not in (1, 2)
-    assert 0.0 <= first.command.buoyancy_cmd_ml <= 400.0 and np.isfinite(first.command.pitch_cmd_rad)
+    log = fly_leader(dataclasses.replace(enhanced_dmpc_config(), features=tight.config.features), hours=1.0)
+    # The nominal trim (20 mL) lies inside the 50 mL margin: the margins apply only as far as
+    # the increments can reach them, so every step solves and the input climbs into the box.
+    assert all(out.solver_status == 1 for _, _, _, out in log)
+    margin_ml = 1000.0 * tight.mpc.tightening.input_margin[1]
+    late = [out.command.buoyancy_cmd_ml for _, _, _, out in log[20:]]
+    assert margin_ml > 20.0 and min(late) >= margin_ml - 1e-6
+    assert log[0][3].command.buoyancy_cmd_ml == pytest.approx(25.0)  # 5 mL per step towards the box
 
 
 def test_blackout_uses_the_last_prediction_with_its_age():
