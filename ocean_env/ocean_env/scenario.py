@@ -254,19 +254,11 @@ class DmpcParams:
 
 
 @dataclass(frozen=True)
-class MpcParams:
-    """Conventional MPC baseline (Table 1)."""
+class MpcParams(DmpcParams):
+    """Conventional MPC baseline (Table 1): the DMPC's fields and checks, its own weights."""
 
-    prediction_horizon: int = spec(20, ge=1, le=200, doc='Np, steps')
-    control_horizon: int = spec(5, ge=1, le=200, doc='Nc, steps (<= Np)')
     q_diag: tuple[float, ...] = spec((10.0, 10.0, 5.0), length=3, ge=0.0, doc='Q = diag over y = [x, y, psi]')
     r_diag: tuple[float, ...] = spec((0.1, 0.1), length=2, gt=0.0, doc='R = diag over u = [theta, dB]')
-
-    def __post_init__(self) -> None:
-        check_fields(self)
-        if self.control_horizon > self.prediction_horizon:
-            raise FieldError('control_horizon', self.control_horizon,
-                             f'an integer in [1, prediction_horizon = {self.prediction_horizon}]', 'out of range')
 
 
 @dataclass(frozen=True)
