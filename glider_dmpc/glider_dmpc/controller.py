@@ -367,30 +367,25 @@ class FormationController:
                         leader: SharedTrajectory | None) -> tuple[np.ndarray, int]:
         """Slot positions for steps k .. k + Np, ENU (m), and the age of the leader data used."""
         n_steps = self.horizon + 1
-        dt = self.plan.dt_s
         along_dir = self._track_rotation[:, 0]
+        # Distance advanced at the nominal speed at each step of the horizon (m).
+        advance = self.plan.nominal_speed_mps * self.plan.dt_s * np.arange(n_steps)
         own = self.plan.own_index
         relative = self._offsets[own] - self._offsets[leader_index]
-        if own == leader_index:
-            # The leader tracks the mission line, advancing at its nominal speed.
-            s_own = self._to_track(p_own)[0]
-            s = s_own + self.plan.nominal_speed_mps * dt * np.arange(n_steps)
-            return self._origin + np.outer(s, along_dir), -1
-        if leader is not None and leader.glider_index == leader_index:
+        if leader is not None and leader.glider_index == leader_index and own != leader_index:
             age = k - leader.step_index
             if self.config.features.trajectory_exchange:
                 leader_pos = np.array([leader.position_at(k + j) for j in range(n_steps)])
             else:
                 # Without the exchange only the leader's position is used, at constant
                 # nominal velocity along the track.
-                start = leader.position_at(k)
-                leader_pos = start + np.outer(np.arange(n_steps) * self.plan.nominal_speed_mps * dt, along_dir)
+                leader_pos = leader.position_at(k) + np.outer(advance, along_dir)
             return leader_pos + (self._track_rotation @ relative), age
-        # Nothing from the leader: keep the planned lateral offset from the track.
-        s_own = self._to_track(p_own)[0]
-        s = s_own + self.plan.nominal_speed_mps * dt * np.arange(n_steps)
-        lateral = relative[1]  # the leader is planned on the track line
-        track = np.stack([s, np.full(n_steps, lateral)], axis=1)
+        # The leader tracks the mission line, advancing at its nominal speed; a follower with
+        # nothing from the leader keeps its planned lateral offset from that line (the leader
+        # is planned on it; for the leader itself the offset is zero).
+        s = self._to_track(p_own)[0] + advance
+        track = np.stack([s, np.full(n_steps, relative[1])], axis=1)
         return self._origin + track @ self._track_rotation.T, -1
 
     def _active_command(self, fix: OwnFix, slots: np.ndarray, p_nominal: np.ndarray, heading_rot: np.ndarray,
