@@ -1,0 +1,1 @@
+"""Mission engine, run records and metrics (core: no rclpy outside ``*_node.py`` and ``ros/``)."""
