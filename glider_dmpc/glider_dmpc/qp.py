@@ -422,6 +422,8 @@ class OsqpBackend(QpBackend):
         self._m = 0
         self._pending_warm = None
         self._chunk_now = None
+        self._last_active = None  # (rows, upper_side) of the last verified solution
+        self.guess_hits = 0       # solves settled by ``_guess_from_history`` (diagnostic)
 
     def setup(self, hessian, constraint_matrix, lower, upper):
         self._n = hessian.shape[0]
@@ -459,6 +461,15 @@ class OsqpBackend(QpBackend):
         start = time.perf_counter()
         iterations = 0
         try:
+            h_inv_g = self._h_inv @ gradient if self._refine_on else None
+            if self._refine_on:
+                guessed = self._guess_from_history(gradient, lower, upper, h_inv_g)
+                if guessed is not None:
+                    self.guess_hits += 1
+                    # OSQP's own iterate is now stale: start its next solve from this optimum.
+                    self._pending_warm = guessed
+                    return BackendSolution(SolverStatus.SOLVED, guessed[0], 0, time.perf_counter() - start,
+                                           guessed[1])
             self._solver.update(q=gradient, l=lower, u=upper)
             if self._pending_warm is not None:
                 self._solver.warm_start(x=self._pending_warm[0], y=self._pending_warm[1])
@@ -467,7 +478,6 @@ class OsqpBackend(QpBackend):
             tightened, refined = False, None
             chunk = min(self._chunk, self._max_iter)
             self._set_chunk(chunk)
-            h_inv_g = self._h_inv @ gradient if self._refine_on else None
             while True:
                 res = self._solver.solve(raise_error=False)
                 iterations += int(res.info.iter)
@@ -500,6 +510,8 @@ class OsqpBackend(QpBackend):
                 self._solver.update_settings(eps_abs=self._settings['eps_abs'], eps_rel=self._settings['eps_rel'],
                                              check_termination=self._settings['check_termination'])
             if status is SolverStatus.SOLVED and self._refine_on and y is not None and refined is not None:
+                act = np.flatnonzero(refined[1] != 0.0)
+                self._last_active = (act, refined[1][act] > 0.0)
                 return BackendSolution(SolverStatus.SOLVED, z_ref, iterations, time.perf_counter() - start, y)
         except (ValueError, RuntimeError, self._osqp.OSQPException):
             self._reset_warm_start()
@@ -520,11 +532,12 @@ class OsqpBackend(QpBackend):
     def _refine(self, y, gradient, lower, upper, h_inv_g=None):
         """Exact solve on the active set that OSQP's duals point to.
 
-        The KKT system H z + A_a' lam = -g, A_a z = b is solved through its Schur
-        complement (A_a H^-1 A_a') lam = -b - A_a H^-1 g, z = -H^-1 (g + A_a' lam), with
-        H^-1, A H^-1 and A H^-1 A' precomputed. Returns (z, y) when z is primal feasible
-        (every row), the active rows hold with equality and the multipliers have the
-        signs of the guessed active set (so it is the optimum), else None.
+        The rows whose multiplier exceeds 1e-7 of the largest are the guess. At a
+        degenerate vertex (more rows active than variables, or weakly active rows whose
+        ADMM multiplier is not yet near zero) that guess cannot verify, so the guess made
+        of the n largest multipliers, and the one of the multipliers above 1e-4 of the
+        largest, are tried as well. Returns (z, y) for the first guess that verifies
+        (``_verify``), else None.
         """
         ay = np.abs(y)
         y_max = ay.max()
@@ -532,11 +545,31 @@ class OsqpBackend(QpBackend):
             return None
         if h_inv_g is None:
             h_inv_g = self._h_inv @ gradient
-        active = np.flatnonzero(ay > 1e-7 * max(1.0, float(y_max)))
+        tried = []
+        for rel in (1e-7, 1e-4):
+            active = np.flatnonzero(ay > rel * max(1.0, float(y_max)))
+            if active.size > self._n:
+                active = np.sort(np.argsort(-ay)[:self._n])
+            if any(active.size == t.size and np.array_equal(active, t) for t in tried):
+                continue
+            tried.append(active)
+            found = self._verify(active, y[active] > 0.0, gradient, lower, upper, h_inv_g)
+            if found is not None:
+                return found
+        return None
+
+    def _verify(self, active, upper_side, gradient, lower, upper, h_inv_g):
+        """Solve the KKT system of one guessed active set; (z, y) if it is the optimum, else None.
+
+        The KKT system H z + A_a' lam = -g, A_a z = b is solved through its Schur
+        complement (A_a H^-1 A_a') lam = -b - A_a H^-1 g, z = -H^-1 (g + A_a' lam), with
+        H^-1, A H^-1 and A H^-1 A' precomputed. The guess is accepted when z is primal
+        feasible (every row), the active rows hold with equality and the multipliers have
+        the signs of the guess: for a convex QP that proves optimality.
+        """
         n_act = active.size
         if n_act > self._n:
             return None
-        upper_side = y[active] > 0.0
         b_act = np.where(upper_side, upper[active], lower[active])
         if n_act:
             if np.abs(b_act).max() >= INFINITY:
@@ -566,7 +599,29 @@ class OsqpBackend(QpBackend):
         y_new[active] = lam
         return z_new, y_new
 
+    def _guess_from_history(self, gradient, lower, upper, h_inv_g):
+        """The last verified active set, then the warm start's (shifted) one, checked exactly.
+
+        In closed loop the active set changes rarely from one step to the next, so this
+        settles most constrained steps without an ADMM iteration; a guess that does not
+        verify costs one small KKT solve and ADMM then runs as usual.
+        """
+        guesses = []
+        if self._last_active is not None:
+            guesses.append(self._last_active)
+        if self._pending_warm is not None and self._pending_warm[1].shape == (self._m,):
+            y_w = self._pending_warm[1]
+            act = np.flatnonzero(y_w != 0.0)
+            guesses.append((act, y_w[act] > 0.0))
+        for active, upper_side in guesses:
+            found = self._verify(active, upper_side, gradient, lower, upper, h_inv_g)
+            if found is not None:
+                return found
+        return None
+
     def _reset_warm_start(self) -> None:
+        self._last_active = None
+        self._pending_warm = None
         try:
             self._solver.warm_start(x=np.zeros(self._n), y=np.zeros(self._m))
         except (ValueError, RuntimeError, self._osqp.OSQPException):
