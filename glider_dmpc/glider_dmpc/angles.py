@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+_TWO_PI = 2.0 * math.pi
 
 
 def wrap_to_pi(angle_rad: np.ndarray | float) -> np.ndarray | float:
@@ -23,6 +27,14 @@ def wrap_to_pi(angle_rad: np.ndarray | float) -> np.ndarray | float:
     ``ControlCommand.heading_cmd_rad`` is documented on (-pi, pi]; numpy's
     remainder alone gives [-pi, pi), so -pi is mapped to +pi explicitly.
     """
+    if isinstance(angle_rad, (float, int)) and not isinstance(angle_rad, bool):
+        # Scalar fast path (the controllers call this a dozen times per step): the same
+        # arithmetic as the array path below, without numpy's per-call overhead.
+        a = float(angle_rad)
+        if -math.pi < a <= math.pi or not math.isfinite(a):
+            return a if math.isfinite(a) else float("nan")
+        w = math.pi - ((math.pi - a) % _TWO_PI)
+        return w + _TWO_PI if w <= -math.pi else w
     a = np.asarray(angle_rad, dtype=float)
     wrapped = np.pi - np.mod(np.pi - a, 2.0 * np.pi)
     # pi - mod(pi - a, 2 pi) lies in (-pi, pi]; the mod can round to exactly 2 pi for

@@ -84,8 +84,8 @@ class ActuatorCommand:
     def clipped(self, limits: CommandLimits) -> "ActuatorCommand":
         """The same command with pitch and buoyancy clipped to ``limits``."""
         return ActuatorCommand(
-            pitch_cmd_rad=float(np.clip(self.pitch_cmd_rad, limits.pitch_min_rad, limits.pitch_max_rad)),
-            buoyancy_cmd_ml=float(np.clip(self.buoyancy_cmd_ml, limits.buoyancy_min_ml, limits.buoyancy_max_ml)),
+            pitch_cmd_rad=min(limits.pitch_max_rad, max(limits.pitch_min_rad, self.pitch_cmd_rad)),
+            buoyancy_cmd_ml=min(limits.buoyancy_max_ml, max(limits.buoyancy_min_ml, self.buoyancy_cmd_ml)),
             heading_cmd_rad=self.heading_cmd_rad,
             crab_angle_rad=self.crab_angle_rad,
         )

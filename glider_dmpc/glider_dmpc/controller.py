@@ -104,8 +104,19 @@ class SharedTrajectory:
         positions = np.asarray(self.positions_m, dtype=float)
         if positions.ndim != 2 or positions.shape[1] != 2 or positions.shape[0] < 1:
             raise ValueError(f"SharedTrajectory.positions_m has shape {positions.shape}; expected (K, 2), K >= 1")
-        if not np.all(np.isfinite(positions)):
+        # A sum is finite only when every term is (one reduction instead of isfinite + all).
+        if not math.isfinite(float(positions.sum())) and not np.all(np.isfinite(positions)):
             raise ValueError("SharedTrajectory.positions_m must be finite")
+        object.__setattr__(self, "positions_m", positions)
+
+    def positions_at(self, first_step: int, count: int) -> np.ndarray:
+        """``position_at`` for steps first_step .. first_step + count - 1, shape (count, 2)."""
+        positions = np.asarray(self.positions_m, dtype=float)
+        j = np.maximum(np.arange(first_step, first_step + count) - self.step_index, 0)
+        k = positions.shape[0]
+        velocity = positions[-1] - positions[-2] if k >= 2 else np.zeros(2)
+        beyond = np.maximum(j - (k - 1), 0)
+        return positions[np.minimum(j, k - 1)] + beyond[:, None] * velocity
 
     def position_at(self, step_index: int) -> np.ndarray:
         """Position at ``step_index``; extrapolated at the last predicted velocity beyond the horizon."""
@@ -117,6 +128,29 @@ class SharedTrajectory:
             return positions[j]
         velocity = positions[-1] - positions[-2] if positions.shape[0] >= 2 else np.zeros(2)
         return positions[-1] + velocity * (j - positions.shape[0] + 1)
+
+
+@dataclass(frozen=True)
+class OutgoingLeader:
+    """The previous leader during an authority switch (Eq. 48).
+
+    Attributes
+    ----------
+    leader_index : int
+        The previous leader (0-based).
+    trajectory : SharedTrajectory or None
+        Its newest prediction delivered to this glider.
+    weight : float
+        alpha^(k - k0) in [0, 1]: the share of the previous leader's slot reference.
+    """
+
+    leader_index: int
+    trajectory: SharedTrajectory | None
+    weight: float
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.weight) and 0.0 <= self.weight <= 1.0):
+            raise ValueError(f"OutgoingLeader.weight = {self.weight!r}: must be in [0, 1]")
 
 
 @dataclass(frozen=True)
@@ -169,6 +203,9 @@ class ControllerFeatures:
     fallback: bool = True
     disturbance_observer: bool = True
     trajectory_exchange: bool = True
+    # Section 4.3's multi-objective leader rotation; the mission engine keeps the initial
+    # leader for the whole mission when it is off.
+    leader_rotation: bool = True
     # Off by default until the evaluation's ablation decides: with the observer's default
     # disturbance box the margins (50 mL of buoyancy) cost about 15 m of tracking in the
     # closed-loop tests (docs/reproduction.md, "Controllers, part 3").
@@ -234,10 +271,11 @@ def conventional_mpc_config(**overrides) -> ControllerConfig:
     Q = diag(10, 10, 5), R = diag(0.1, 0.1) (Table 1). It keeps the trajectory exchange
     (both are distributed over the same comms) and the disturbance observer (a
     standard offset-free MPC ingredient); it has no pre-compensation, no RUI or
-    adaptive weight, no blending, no fallback, and the static silent-zone boundary.
+    adaptive weight, no blending, no fallback, no leader rotation (the reading notes
+    list it among what the baseline lacks), and the static silent-zone boundary.
     """
     features = ControllerFeatures(precompensation=False, adaptive_weight=False, blending=False, fallback=False,
-                                  tube_tightening=False, trigger_reading="static_boundary")
+                                  tube_tightening=False, leader_rotation=False, trigger_reading="static_boundary")
     base = ControllerConfig(name="conventional_mpc", features=features, q_output=Q_OUTPUT_MPC.copy(),
                             r_increment=R_INCREMENT_MPC.copy())
     return dataclasses.replace(base, **overrides)
@@ -248,7 +286,7 @@ def adrc_config(**overrides) -> ControllerConfig:
     boundary as the conventional MPC; its own channels map cross-track error to the course and
     along-track error to buoyancy (docs/reproduction.md, "ADRC baseline")."""
     features = ControllerFeatures(precompensation=False, adaptive_weight=False, blending=False, fallback=False,
-                                  tube_tightening=False, trigger_reading="static_boundary")
+                                  tube_tightening=False, leader_rotation=False, trigger_reading="static_boundary")
     return dataclasses.replace(ControllerConfig(name="adrc", law="adrc", features=features), **overrides)
 
 
@@ -375,16 +413,21 @@ class FormationController:
         if leader is not None and leader.glider_index == leader_index and own != leader_index:
             age = k - leader.step_index
             if self.config.features.trajectory_exchange:
-                leader_pos = np.array([leader.position_at(k + j) for j in range(n_steps)])
+                leader_pos = leader.positions_at(k, n_steps)
             else:
                 # Without the exchange only the leader's position is used, at constant
                 # nominal velocity along the track.
                 leader_pos = leader.position_at(k) + np.outer(advance, along_dir)
             return leader_pos + (self._track_rotation @ relative), age
-        # The leader tracks the mission line, advancing at its nominal speed; a follower with
-        # nothing from the leader keeps its planned lateral offset from that line (the leader
-        # is planned on it; for the leader itself the offset is zero).
-        s = self._to_track(p_own)[0] + advance
+        # The leader tracks the mission line, advancing at its nominal ground speed along the
+        # track: v0 plus the along-track part of its own current estimate. (Advancing at v0
+        # over ground would ask for more speed than the nominal point gives in a head
+        # current on every step: the QP then holds the buoyancy far above dB0 and pumps
+        # for the whole mission.) A follower with nothing from the leader keeps its planned
+        # lateral offset from that line (the leader is planned on it; for the leader itself
+        # the offset is zero).
+        ground_along = self.plan.nominal_speed_mps + float(self._current @ along_dir)
+        s = self._to_track(p_own)[0] + ground_along * self.plan.dt_s * np.arange(n_steps)
         track = np.stack([s, np.full(n_steps, relative[1])], axis=1)
         return self._origin + track @ self._track_rotation.T, -1
 
@@ -409,8 +452,22 @@ class FormationController:
         return command, result.status, result.iterations, result.solve_time_s, predicted
 
     # --- the step ---------------------------------------------------------------------------
-    def step(self, fix: OwnFix, leader_index: int, leader: SharedTrajectory | None = None) -> ControllerOutput:
-        """One control step for step ``fix.step_index``."""
+    def step(self, fix: OwnFix, leader_index: int, leader: SharedTrajectory | None = None,
+             outgoing: "OutgoingLeader | None" = None) -> ControllerOutput:
+        """One control step for step ``fix.step_index``.
+
+        Parameters
+        ----------
+        fix : OwnFix
+        leader_index : int
+            The leader this glider believes in (0-based), from the last announcement delivered.
+        leader : SharedTrajectory, optional
+            The newest prediction of that leader delivered so far.
+        outgoing : OutgoingLeader, optional
+            During a leader switch, the previous leader, its newest prediction and the
+            weight alpha^(k - k0) of Eq. (48): the slot reference is
+            w * slot(previous leader) + (1 - w) * slot(new leader).
+        """
         plan, cfg, f = self.plan, self.config, self.config.features
         if not 0 <= leader_index < self._offsets.shape[0]:
             raise ValueError(f"leader_index = {leader_index}: must be in [0, {self._offsets.shape[0] - 1}]")
@@ -421,6 +478,13 @@ class FormationController:
         current = self._current.copy()
 
         slots, age = self._slot_positions(fix.step_index, p_own, leader_index, leader)
+        if outgoing is not None and outgoing.leader_index != leader_index and outgoing.weight > 0.0:
+            if not 0 <= outgoing.leader_index < self._offsets.shape[0]:
+                raise ValueError(f"outgoing.leader_index = {outgoing.leader_index}: must be in "
+                                 f"[0, {self._offsets.shape[0] - 1}]")
+            old_slots, _ = self._slot_positions(fix.step_index, p_own, outgoing.leader_index, outgoing.trajectory)
+            w = min(1.0, float(outgoing.weight))
+            slots = w * old_slots + (1.0 - w) * slots
         # Line-of-sight guidance to the slot's lateral position, a look-ahead ahead.
         cross_error = self._to_track(slots[0])[1] - self._to_track(p_own)[1]
         los = max(-cfg.max_los_angle_rad, min(cfg.max_los_angle_rad, math.atan2(cross_error, cfg.los_lookahead_m)))

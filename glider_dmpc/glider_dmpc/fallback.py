@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .angles import angle_difference_rad
+from .angles import angle_difference_rad, wrap_to_pi
 from .command import ActuatorCommand, CommandLimits
 
 
@@ -69,6 +69,12 @@ def fallback_pitch_rad(desired_heading_rad: np.ndarray | float, heading_rad: np.
     float or numpy.ndarray
         Pitch magnitude (rad) in [pitch_min_rad, pitch_max_rad], broadcast shape.
     """
+    if isinstance(desired_heading_rad, float) and isinstance(heading_rad, float):
+        err = wrap_to_pi(desired_heading_rad - heading_rad)
+        if not math.isfinite(err):
+            raise ValueError("fallback_pitch_rad: headings must be finite")
+        return min(params.limits.pitch_max_rad,
+                   max(params.limits.pitch_min_rad, params.pitch_offset_rad + params.heading_gain_per_rad * err))
     error = np.asarray(angle_difference_rad(desired_heading_rad, heading_rad), dtype=float)
     if not np.all(np.isfinite(error)):
         raise ValueError("fallback_pitch_rad: headings must be finite")

@@ -23,6 +23,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import math
+
 import numpy as np
 
 from .angles import wrap_to_pi
@@ -92,6 +94,9 @@ def precompensate(desired_heading_rad: np.ndarray | float,
     ValueError
         If an input is not finite or a speed through water is negative.
     """
+    if all(isinstance(a, float) for a in (desired_heading_rad, current_east_mps, current_north_mps,
+                                          water_speed_mps)):
+        return _precompensate_scalar(desired_heading_rad, current_east_mps, current_north_mps, water_speed_mps)
     psi_d, ce, cn, vr = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in
                                               (desired_heading_rad, current_east_mps, current_north_mps,
                                                water_speed_mps)))
@@ -118,3 +123,30 @@ def precompensate(desired_heading_rad: np.ndarray | float,
     return PrecompensationResult(crab_angle_rad=crab, course_rad=course, along_track_speed_mps=along,
                                  cross_track_speed_mps=cross, current_cross_track_mps=c_cross,
                                  current_along_track_mps=c_along, reachable=reachable)
+
+
+def _precompensate_scalar(psi_d: float, ce: float, cn: float, vr: float) -> PrecompensationResult:
+    """The same arithmetic as ``precompensate`` for Python floats (the controller's per-step call),
+    without numpy's per-call overhead; fields are numpy 0-d scalars as on the array path."""
+    if not all(math.isfinite(v) for v in (psi_d, ce, cn, vr)):
+        bad = next(n for n, v in (("desired_heading_rad", psi_d), ("current_east_mps", ce),
+                                  ("current_north_mps", cn), ("water_speed_mps", vr)) if not math.isfinite(v))
+        raise ValueError(f"precompensate: {bad} must be finite")
+    if vr < 0.0:
+        raise ValueError("precompensate: water_speed_mps must be >= 0")
+    sin_d, cos_d = math.sin(psi_d), math.cos(psi_d)
+    c_cross = -ce * sin_d + cn * cos_d
+    c_along = ce * cos_d + cn * sin_d
+    reachable = abs(c_cross) <= vr
+    if reachable:
+        ratio = c_cross / vr if vr > 0.0 else 0.0
+        crab = -math.asin(min(1.0, max(-1.0, ratio)))
+    else:
+        crab = -0.5 * math.pi * (1.0 if c_cross > 0.0 else -1.0 if c_cross < 0.0 else 0.0)
+    along = vr * math.cos(crab) + c_along
+    cross = vr * math.sin(crab) + c_cross
+    f = np.float64
+    return PrecompensationResult(crab_angle_rad=f(crab), course_rad=f(wrap_to_pi(psi_d + crab)),
+                                 along_track_speed_mps=f(along), cross_track_speed_mps=f(cross),
+                                 current_cross_track_mps=f(c_cross), current_along_track_mps=f(c_along),
+                                 reachable=np.bool_(reachable))

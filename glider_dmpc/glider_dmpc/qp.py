@@ -922,11 +922,21 @@ class LinearMpc:
         self._h_z = h
         n_du, m_con = self._n_du, self._n_con
         h_du_inv = np.linalg.inv(h[:n_du, :n_du])
-        grad_map = eta * self._grad_q_map + self._s_p * self._grad_p_map
-        z_free_map = -h_du_inv @ grad_map
-        az_free_map = self._a_z[:, :n_du] @ z_free_map
-        self._step_map = np.vstack([grad_map, z_free_map, az_free_map, self._bound_map])
-        self._step_const = np.concatenate([np.zeros(2 * n_du + m_con), self._bound_const])
+        # The eta-dependent rows are written in place (eta changes every step with the
+        # adaptive weight); the bound rows below them never change.
+        step_map = getattr(self, '_step_map', None)
+        if step_map is None:
+            step_map = np.empty((2 * n_du + m_con + self._bound_map.shape[0], self._n_data))
+            step_map[2 * n_du + m_con:] = self._bound_map
+            self._step_map = step_map
+        grad_map = step_map[:n_du]
+        np.multiply(self._grad_q_map, eta, out=grad_map)
+        grad_map += self._s_p * self._grad_p_map
+        z_free_map = step_map[n_du:2 * n_du]
+        np.matmul(-h_du_inv, grad_map, out=z_free_map)
+        np.matmul(self._a_z[:, :n_du], z_free_map, out=step_map[2 * n_du:2 * n_du + m_con])
+        if getattr(self, '_step_const', None) is None:
+            self._step_const = np.concatenate([np.zeros(2 * n_du + m_con), self._bound_const])
 
     def _set_bound_constants(self) -> None:
         lim, tight, nc, np_ = self.config.limits, self._tightening, self.control_horizon, self.prediction_horizon

@@ -107,6 +107,14 @@ def rui_value(predicted_lateral_error_m: np.ndarray | float, current_speed_mps: 
     float or numpy.ndarray
         Broadcast shape of the inputs.
     """
+    if isinstance(predicted_lateral_error_m, float) and isinstance(current_speed_mps, float):
+        e, v = predicted_lateral_error_m, current_speed_mps
+        if not (math.isfinite(e) and math.isfinite(v)):
+            raise ValueError("rui_value: inputs must be finite")
+        if v < 0.0:
+            raise ValueError("rui_value: current_speed_mps must be >= 0")
+        return (params.error_weight * min(abs(e) / params.error_max_m, 1.0) ** 2
+                + params.current_weight * min(v / params.current_max_mps, 1.0))
     e = np.asarray(predicted_lateral_error_m, dtype=float)
     v = np.asarray(current_speed_mps, dtype=float)
     if not (np.all(np.isfinite(e)) and np.all(np.isfinite(v))):
@@ -134,6 +142,13 @@ def weight_scale_eta(rui: np.ndarray | float, params: RuiParameters = RuiParamet
         In [1, 1 + beta] (the open interval in exact arithmetic; ``expit`` never
         overflows, so extreme Psi give the bounds themselves, never inf or NaN).
     """
+    if isinstance(rui, float):
+        if not math.isfinite(rui):
+            raise ValueError("weight_scale_eta: rui must be finite")
+        x = (rui - params.threshold) / params.weight_width
+        # The logistic function without overflow, as expit: exp of a non-positive argument only.
+        sig = 1.0 / (1.0 + math.exp(-x)) if x >= 0.0 else math.exp(x) / (1.0 + math.exp(x))
+        return 1.0 + params.weight_increment * sig
     psi = np.asarray(rui, dtype=float)
     if not np.all(np.isfinite(psi)):
         raise ValueError("weight_scale_eta: rui must be finite")

@@ -188,3 +188,14 @@ def test_blackout_uses_the_last_prediction_with_its_age():
     assert ages[-1] == 1
     slot_error = math.hypot(state.x_m[1] - (state.x_m[0] - 400.0), state.y_m[1] - (state.y_m[0] + 400.0))
     assert slot_error < 50.0
+
+
+def test_positions_at_equals_position_at_step_by_step():
+    # The vectorised lookup the controller uses against the one-step definition, including steps
+    # before the prediction (clamped), inside it and beyond it (extrapolated at the last velocity).
+    rng = np.random.default_rng(1)
+    for length in (1, 2, 5, 21):
+        traj = SharedTrajectory(0, 100, rng.normal(size=(length, 2)), 10.0)
+        for first in (95, 100, 110, 130):
+            expected = np.array([traj.position_at(first + j) for j in range(21)])
+            np.testing.assert_array_equal(traj.positions_at(first, 21), expected)

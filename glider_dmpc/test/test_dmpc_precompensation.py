@@ -79,3 +79,29 @@ def test_zero_water_speed_and_bad_input():
 def test_course_wrapped():
     res = precompensate(math.pi - 0.01, 0.0, -0.2, 0.35)  # track west, current south
     assert -math.pi < float(res.course_rad) <= math.pi
+
+
+def test_scalar_fast_paths_equal_the_array_paths():
+    # The controller calls these with Python floats (a math-only path); the array path is the
+    # reference: same values on random inputs, reachable and saturated cases included.
+    from glider_dmpc.fallback import FallbackParameters, fallback_pitch_rad
+    from glider_dmpc.precompensation import precompensate
+    from glider_dmpc.rui import RuiParameters, rui_value, weight_scale_eta
+
+    rng = np.random.default_rng(5)
+    for _ in range(500):
+        psi, ce, cn = rng.uniform(-4, 4), rng.normal(0, 0.4), rng.normal(0, 0.4)
+        vr = abs(rng.normal(0.35, 0.2))
+        scalar = precompensate(float(psi), float(ce), float(cn), float(vr))
+        array = precompensate(np.array([psi]), np.array([ce]), np.array([cn]), np.array([vr]))
+        for name in ("crab_angle_rad", "course_rad", "along_track_speed_mps", "cross_track_speed_mps",
+                     "current_cross_track_mps", "current_along_track_mps", "reachable"):
+            assert np.asarray(getattr(scalar, name)) == pytest.approx(np.asarray(getattr(array, name))[0],
+                                                                      abs=1e-15), name
+        e, v = float(rng.uniform(-5000, 5000)), float(abs(rng.normal(0, 0.4)))
+        assert rui_value(e, v, RuiParameters()) == pytest.approx(float(rui_value(np.array(e), np.array(v))),
+                                                                 abs=1e-15)
+        psi_r = float(rng.uniform(-2, 3))
+        assert weight_scale_eta(psi_r) == pytest.approx(float(weight_scale_eta(np.array(psi_r))), abs=1e-14)
+        assert fallback_pitch_rad(float(psi), float(ce)) == pytest.approx(
+            float(fallback_pitch_rad(np.array(psi), np.array(ce), FallbackParameters())), abs=1e-15)

@@ -345,6 +345,16 @@ class LeaderParams:
     position_threshold: float = spec(0.6, ge=0.0, le=1.0, doc='P_th')
     sigma_p_m: float = spec(500.0, unit='m', gt=0.0, doc='position tolerance radius (paper grid: 300-800)')
     switch_rate_per_s: float = spec(0.15, unit='1/s', gt=0.0, doc='authority switch rate k')
+    evaluation_period_s: float = spec(3600.0, unit='s', gt=0.0, doc='period of the periodic leader re-evaluation')
+    switch_margin: float = spec(0.05, ge=0.0, le=1.0,
+                                doc='score margin a challenger needs over an eligible current leader')
+    min_tenure_s: float = spec(3600.0, unit='s', ge=0.0, doc='minimum time between periodic switches')
+    comm_window_s: float = spec(3600.0, unit='s', gt=0.0,
+                                doc='window of the delivery ratio of the communication indicator')
+    comm_recency_time_s: float = spec(600.0, unit='s', gt=0.0,
+                                      doc='time constant of the recency factor of the communication indicator')
+    report_timeout_s: float = spec(1800.0, unit='s', gt=0.0,
+                                   doc="age after which a glider's report no longer counts (and the leader is lost)")
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -371,6 +381,24 @@ class ControllerConfig:
         check_fields(self)
 
 
+@dataclass(frozen=True)
+class CommsConfig:
+    """The inter-glider communication channel (``ocean_env.comms``)."""
+
+    range_limit_m: float = spec(8000.0, unit='m', gt=0.0, allow_inf=True,
+                                doc='link range: messages between gliders farther apart (horizontally) are dropped '
+                                    '(REASON_RANGE); .inf for unlimited')
+    loss_probability: float = spec(0.0, ge=0.0, lt=1.0,
+                                   doc='independent random loss probability of each message (REASON_RANDOM_LOSS)')
+    silent_zone_blocks: bool = spec(True, doc='a sender or receiver inside a silent zone cannot communicate '
+                                              '(REASON_SILENT_ZONE)')
+    seed_offset: int = spec(1, ge=0, doc='the loss draws are seeded from (seed, seed_offset), apart from the '
+                                         'current-field draws')
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+
+
 def _paper_silent_zones() -> tuple[SilentZone, ...]:
     return (SilentZone(name='paper_zone', x_min_m=-500.0, x_max_m=500.0),)
 
@@ -388,6 +416,7 @@ class Scenario:
     track: TrackConfig = spec(default_factory=TrackConfig, doc='leader track')
     silent_zone_list: tuple[SilentZone, ...] = spec(default_factory=_paper_silent_zones, key='silent_zones',
                                                     doc='silent zones (default: x in [-500, 500] m)')
+    comms: CommsConfig = spec(default_factory=CommsConfig, doc='communication channel')
     current_spec: CurrentSpec = spec(default_factory=lambda: CurrentSpec(preset='moderate'), key='current',
                                      doc='current field (default: preset moderate)')
     seawater_spec: StratifiedSeawater = spec(default_factory=StratifiedSeawater, key='seawater',

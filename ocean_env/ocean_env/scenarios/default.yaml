@@ -24,6 +24,11 @@ track:
   heading_rad: 0.0         # due east
 silent_zones:
   - {name: paper_zone, x_min_m: -500.0, x_max_m: 500.0}
+comms:                     # the inter-glider channel (ocean_env.comms); these are the defaults
+  range_limit_m: 8000.0    # farther apart (horizontally): dropped, REASON_RANGE
+  loss_probability: 0.0    # independent random loss per message, REASON_RANDOM_LOSS
+  silent_zone_blocks: true # a glider inside a silent zone neither sends nor receives
+  seed_offset: 1           # loss draws seeded from (seed, seed_offset), apart from the current's
 current:
   uniform: {east_mps: -0.17, north_mps: 0.0}
   wind:

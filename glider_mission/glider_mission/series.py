@@ -1,0 +1,35 @@
+"""The metrics' input (``glider_mission.metrics.MissionSeries``) from a run record's columns."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from glider_mission.metrics import MissionSeries
+
+
+def series_from_arrays(arrays: dict, scenario) -> MissionSeries:
+    """MissionSeries over the recorded states s_0 .. s_T.
+
+    The per-step columns (leader, mode) have T rows, one per step; the final state
+    s_T takes the last step's values, so that the energy and the positions cover the
+    whole mission.
+
+    Parameters
+    ----------
+    arrays : dict of str to ndarray
+        Run record columns (``glider_mission.record.FIELDS``).
+    scenario : ocean_env.scenario.Scenario
+        The scenario as run (formation slots, track heading, dt).
+    """
+    def extended(column: np.ndarray) -> np.ndarray:
+        return np.concatenate([column, column[-1:]], axis=0)
+
+    positions = np.stack([arrays["state/x_m"], arrays["state/y_m"]], axis=2)
+    return MissionSeries(t_s=arrays["state/t_s"].astype(float), positions_m=positions,
+                         energy_j=arrays["state/energy_j"],
+                         leader_index=extended(arrays["leader/leader_index"]).astype(int),
+                         mode=extended(arrays["control/mode"]).astype(np.int8),
+                         in_silent_zone=arrays["state/in_silent_zone"].astype(bool),
+                         slot_offsets_m=np.asarray(scenario.formation.offsets_m(), dtype=float),
+                         track_heading_rad=float(scenario.track.initial_heading_rad()),
+                         dt_s=float(scenario.mission.dt_s))
