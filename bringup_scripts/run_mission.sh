@@ -1,42 +1,57 @@
 #!/usr/bin/env bash
-# The main command. What it does TODAY: sets the workspace up when needed and runs
-# the DDS preflight check of every glider_msgs interface between two processes.
-# It does not fly a mission yet: the simulator, controllers and leader nodes come
-# with later issues (see README.md, "Status").
+# The main command: fly a mission as a distributed ROS 2 system (simulator, comms
+# channel, leader evaluator and one controller node per glider, each its own process,
+# lockstep simulated time). Sets the workspace up when needed and runs the DDS
+# preflight check of every glider_msgs interface first. See --help.
 set -euo pipefail
 
 usage() {
   cat <<'EOF_USAGE'
-Usage: bringup_scripts/run_mission.sh [--help]
+Usage: bringup_scripts/run_mission.sh [SCENARIO] [--controller dmpc|mpc|adrc] [--seed N]
+                                      [--steps N] [--out DIR] [--deadline-s S]
+                                      [--startup-timeout-s S] [--gliders-per-process K]
+                                      [--compare-inprocess] [--json] [--skip-preflight]
 
-Status: no mission can be flown yet. This command
   1. runs bringup_scripts/setup.sh (quick when up to date),
-  2. runs the preflight check: every glider_msgs message type is published by one
-     process and received intact by another over DDS, in both directions,
-     in the ROS_DOMAIN_ID of bringup_scripts/env.sh (default 17, localhost only),
-  3. exits with status 3 ("no mission engine yet") when the preflight passed.
+  2. runs the preflight check (every glider_msgs type crosses DDS intact between two
+     processes, both ways) unless --skip-preflight,
+  3. starts the comms channel, the leader evaluator, the controllers (namespace
+     /glider_<id>) and the simulator (owner of /clock), in the ROS_DOMAIN_ID of
+     bringup_scripts/env.sh (default 17, localhost only), and waits for the mission.
 
-Exit status: 3 after a passed preflight (nothing flown), 1 if setup or the
-preflight failed, 2 on a bad argument.
+SCENARIO is a scenario file or a shipped name (default: default). The run directory
+(default runs/mission/<scenario>-<controller>-seed<seed>) gets scenario.yaml (as run),
+logs/<node>.log and the simulator's trajectory log simulator_log.npz.
+--compare-inprocess also flies the mission in-process and prints the largest
+difference of the true trajectories.
+
+Exit status: 0 mission flown; 1 setup, preflight or a node failed; 2 bad argument or
+bad scenario file.
 EOF_USAGE
 }
 
+preflight=1
+args=()
 for arg in "$@"; do
   case "$arg" in
     -h|--help) usage; exit 0 ;;
-    *) echo "run_mission.sh: unknown argument '$arg' (allowed: --help)" >&2; exit 2 ;;
+    --skip-preflight) preflight=0 ;;
+    *) args+=("$arg") ;;
   esac
 done
 
 repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$repo"
-bringup_scripts/setup.sh || { echo "run_mission.sh: setup failed" >&2; exit 1; }
+bringup_scripts/setup.sh >/dev/null || { echo "run_mission.sh: setup failed (run bringup_scripts/setup.sh to see why)" >&2; exit 1; }
 # shellcheck disable=SC1091
 . bringup_scripts/env.sh
-echo "[run_mission] preflight: glider_msgs over DDS"
-if ! python bringup_scripts/lib/interface_check.py check; then
-  echo "run_mission.sh: preflight failed: DDS does not carry the interfaces intact on this machine" >&2
-  exit 1
+if [ "$preflight" = 1 ]; then
+  # Arguments are checked before the preflight spends its seconds.
+  python -m glider_mission.mission_launcher --check-only "${args[@]+"${args[@]}"}" || exit $?
+  echo "[run_mission] preflight: glider_msgs over DDS"
+  if ! python bringup_scripts/lib/interface_check.py check; then
+    echo "run_mission.sh: preflight failed: DDS does not carry the interfaces intact on this machine" >&2
+    exit 1
+  fi
 fi
-echo "[run_mission] preflight passed. No mission was flown: the mission engine and nodes are not implemented yet." >&2
-exit 3
+exec python -m glider_mission.mission_launcher "${args[@]+"${args[@]}"}"

@@ -18,6 +18,6 @@ setup(
     license='Apache-2.0',
     entry_points={
         # Nodes are added here as '<x>_node = glider_dmpc.<x>_node:main' when they exist.
-        'console_scripts': [],
+        'console_scripts': ['controller_node = glider_dmpc.controller_node:main'],
     },
 )

@@ -18,6 +18,6 @@ setup(
     license='Apache-2.0',
     entry_points={
         # Nodes are added here as '<x>_node = glider_leader.<x>_node:main' when they exist.
-        'console_scripts': [],
+        'console_scripts': ['leader_node = glider_leader.leader_node:main'],
     },
 )

@@ -18,6 +18,9 @@ setup(
                 'Table 4 metrics of Lu et al., 2026.',
     license='Apache-2.0',
     entry_points={
-        'console_scripts': [],
+        'console_scripts': [
+            'recorder_node = glider_mission.recorder_node:main',
+            'comms_node = glider_mission.comms_node:main',
+        ],
     },
 )

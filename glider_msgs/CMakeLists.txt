@@ -18,6 +18,10 @@ set(msg_files
   "msg/LeaderCandidateScore.msg"
   "msg/LeaderAnnouncement.msg"
   "msg/CommsEvent.msg"
+  "msg/GliderReport.msg"
+  "msg/InboxBatch.msg"
+  "msg/EvaluatorInbox.msg"
+  "msg/LockstepSignal.msg"
 )
 
 rosidl_generate_interfaces(${PROJECT_NAME}

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import re
 
@@ -62,8 +63,43 @@ def test_parallel_test_runs_get_different_domains():
     assert 50 <= int(match.group(1)) <= 101
 
 
-def test_run_mission_says_honestly_that_no_mission_is_flown(ros_env):
-    result = run(["bash", str(SCRIPTS / "run_mission.sh")], env=ros_env, timeout_s=300)
-    assert result.returncode == 3, result.stdout + result.stderr
-    assert "types intact in both directions" in result.stdout
-    assert "No mission was flown" in result.stderr
+def test_run_mission_flies_over_dds_and_matches_the_inprocess_engine(ros_env, tmp_path):
+    # A short mission over DDS (one process per node) that enters the silent zone with a lossy
+    # channel: leader evaluations, drops, dormancy and reactivation all take part. Its true
+    # trajectories must equal the in-process engine's (docs/ros.md: to 1e-9; measured: exactly).
+    from ocean_env.scenario import default_scenario_path, dump_scenario, load_scenario, scenario_from_mapping
+
+    mapping = load_scenario(default_scenario_path("default")).to_mapping()
+    mapping["formation"]["glider_count"] = 3
+    mapping["track"]["start_x_m"] = -700.0
+    mapping["comms"]["loss_probability"] = 0.3
+    scenario_file = tmp_path / "lossy.yaml"
+    scenario_file.write_text(dump_scenario(scenario_from_mapping(mapping)))
+    out = tmp_path / "run"
+    result = run(["bash", str(SCRIPTS / "run_mission.sh"), str(scenario_file), "--steps", "300", "--out", str(out),
+                  "--compare-inprocess", "--json", "--deadline-s", "20"], env=ros_env, timeout_s=600)
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "types intact in both directions" in result.stdout  # the preflight ran
+    summary = json.loads(result.stdout.strip().splitlines()[-1])
+    assert summary["steps"] == 300 and summary["gliders"] == 3
+    assert summary["dormant_substitutions"] == 0
+    assert summary["max_abs_difference_vs_inprocess"] <= 1e-9
+    assert (out / "scenario.yaml").is_file() and (out / "simulator_log.npz").is_file()
+    # Every run is recorded: the bag holds every step of every lockstep stream and every message's fate.
+    from glider_mission.bag.reader import bag_info
+
+    counts = bag_info(out / "bag").topic_counts
+    for g in (1, 2, 3):
+        assert counts[f"/glider_{g}/control_command"] == 300
+        assert counts[f"/glider_{g}/inbox"] == 300
+    # Per step: 3 x 2 predictions, 3 reports, 3 announcement copies.
+    assert counts["/comms/events"] == 300 * 12
+    assert counts["/leader/announcement"] >= 1
+
+
+def test_run_mission_bad_arguments_exit_2(ros_env, tmp_path):
+    for args, needle in ((["--controller", "pid"], "--controller"), (["--steps", "0"], "--steps"),
+                         ([str(tmp_path / "missing.yaml")], "missing.yaml")):
+        result = run(["bash", str(SCRIPTS / "run_mission.sh"), *args], env=ros_env, timeout_s=120)
+        assert result.returncode == 2, result.stdout + result.stderr
+        assert needle in result.stderr

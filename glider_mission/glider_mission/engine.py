@@ -35,45 +35,19 @@ from typing import Callable
 
 import numpy as np
 
-from glider_dmpc.controller import OutgoingLeader, OwnFix, SharedTrajectory, make_controller
+from glider_dmpc.agent import Announcement, GliderAgent
+from glider_dmpc.controller import OwnFix
 from glider_dmpc.modes import Mode
 from glider_dmpc.scenario_controller import config_from_scenario, plan_from_scenario
-from glider_leader.election import GliderReport, LeaderConfig, LeaderElection, LinkHistory
+from glider_leader.election import GliderReport, LeaderConfig
+from glider_leader.evaluator import Evaluator, ReportMessage, launch_reports
+from glider_mission.channel import ChannelRouter
 from glider_plant.dynamics import PlantCommand
 from glider_plant.navigation import navigation_fixes
 from glider_plant.scenario_plant import initial_fleet_state, plant_from_scenario
-from ocean_env.comms import CommsModel, CommsParameters, MessageKind
 from ocean_env.silent_zones import in_any_zone
 
 CONTROLLER_TYPES = {"dmpc": "enhanced_dmpc", "mpc": "conventional_mpc", "adrc": "adrc"}
-
-
-@dataclass(frozen=True)
-class Announcement:
-    """The newest leader announcement as a glider knows it.
-
-    Attributes
-    ----------
-    evaluation_index : int
-    leader_index, previous_leader : int
-        0-based.
-    switch_start_step : int
-        k0 of Eq. (48); -1 when the announcement is not a switch.
-    alpha : float
-        Per-step decay of the outgoing leader's authority.
-    """
-
-    evaluation_index: int
-    leader_index: int
-    previous_leader: int
-    switch_start_step: int
-    alpha: float
-
-    def outgoing_weight(self, step_index: int) -> float:
-        """alpha^(k - k0) for a switch, else 0."""
-        if self.switch_start_step < 0 or self.previous_leader == self.leader_index:
-            return 0.0
-        return float(self.alpha ** max(0, step_index - self.switch_start_step))
 
 
 @dataclass
@@ -183,37 +157,26 @@ def run_mission(scenario, steps: int | None = None, progress: Callable[[int, int
     base_config = config_from_scenario(scenario)
     if config_overrides:
         base_config = dataclasses.replace(base_config, **config_overrides)
-    controllers = [make_controller(plan_from_scenario(scenario, i), base_config) for i in range(n)]
-    horizon_points = controllers[0].horizon + 1
-    zones = tuple(scenario.silent_zones())
     leader_cfg = LeaderConfig.from_scenario(scenario)
-    rotation = bool(base_config.features.leader_rotation)
     initial_leader = int(scenario.formation.leader_index)
-    election = LeaderElection(leader_cfg, n, initial_leader)
-    links = LinkHistory(n, window_steps=max(1, int(round(leader_cfg.comm_window_s / dt))),
-                        recency_time_steps=leader_cfg.comm_recency_time_s / dt)
+    # Every glider starts knowing the initial leader (a-priori mission data).
+    agents = [GliderAgent(plan_from_scenario(scenario, i), base_config, initial_leader, leader_cfg.alpha)
+              for i in range(n)]
+    horizon_points = agents[0].horizon_points
+    zones = tuple(scenario.silent_zones())
+    rotation = bool(base_config.features.leader_rotation)
     capacity_j = plant.params.battery_capacity_j
     battery0 = float(scenario.glider.initial_battery_fraction)
+    # At launch the deploying vessel knows every glider's position and charge: the evaluator
+    # starts with those reports (step 0) instead of "never heard".
+    evaluator = Evaluator(leader_cfg, n, initial_leader, launch_reports(scenario))
 
     log = StepLog(n_steps, n, horizon_points)
     a = log.arrays
-    inbox: list[list[SharedTrajectory | None]] = [[None] * n for _ in range(n)]  # [receiver][sender]
-    # Every glider starts knowing the initial leader (a-priori mission data).
-    announced = [Announcement(-1, initial_leader, initial_leader, -1, leader_cfg.alpha) for _ in range(n)]
-    latest_announcement = announced[0]
-    comms_params = CommsParameters.from_scenario(scenario)
-    evaluator_comms = CommsModel(dataclasses.replace(comms_params, range_limit_m=1e15), n + 1)
-    evaluator_position = _outside_every_zone(scenario)
-    alive_nodes = np.ones(n + 1, dtype=bool)
-    to_evaluator = np.zeros((n + 1, n + 1), dtype=bool)
-    to_evaluator[:n, n] = True
-    from_evaluator = np.zeros((n + 1, n + 1), dtype=bool)
-    from_evaluator[n, :n] = True
-    alive = np.ones(n, dtype=bool)
-    off_diagonal = ~np.eye(n, dtype=bool)
+    latest_announcement = agents[0].announcement
+    router = ChannelRouter(scenario, with_evaluator=rotation)
     leader_now = initial_leader
     comms_rows: list[tuple] = []
-    glider_comms = CommsModel(comms_params, n)
 
     def record_state(k: int, st) -> None:
         a["state/t_s"][k] = st.t_s
@@ -224,22 +187,16 @@ def run_mission(scenario, steps: int | None = None, progress: Callable[[int, int
         a["state/current_mps"][k] = st.current_mps
         a["state/in_silent_zone"][k] = in_any_zone(zones, st.x_m, st.y_m) if zones else False
 
-    # At launch the deploying vessel knows every glider's position and charge: the evaluator
-    # starts with those reports (step 0) instead of "never heard".
-    fixes0 = navigation_fixes(state, 0, capacity_j, battery0)
-    reports = [GliderReport(i, 0, float(fixes0.x_m[i]), float(fixes0.y_m[i]), float(fixes0.battery_fraction[i]))
-               for i in range(n)]
-    # Each report says whether its sender is in, or about to enter, a silent zone (the glider
-    # knows the zones a priori): the evaluator then expects its silence instead of calling it lost.
-    report_silent = np.zeros(n, dtype=bool)
-
+    start_s = float(scenario.mission.start_time_s)
     start_wall = time.perf_counter()
     record_state(0, state)
     for k in range(n_steps):
         fixes = navigation_fixes(state, k, capacity_j, battery0)
+        # Step k's time from its index (not the plant's accumulated sum), as every node computes it.
+        t_k = start_s + k * dt
         # 2. Leader evaluation on what was delivered up to step k - 1.
         if rotation:
-            lstep = election.step(k, float(fixes.t_s), list(reports), links.quality(k), report_silent.copy())
+            lstep = evaluator.step(k, t_k)
             if lstep.evaluation is not None:
                 ev = lstep.evaluation
                 log.evaluations.append(ev)
@@ -249,26 +206,23 @@ def run_mission(scenario, steps: int | None = None, progress: Callable[[int, int
             leader_now = lstep.leader_index
         a["leader/leader_index"][k] = leader_now
 
-        # 3. Controllers.
+        # 3. Controllers (each on its own fix and what was delivered to it up to step k - 1).
         pitch_cmd = np.empty(n)
         trim_cmd = np.empty(n)
         heading_cmd = np.empty(n)
         active = np.empty(n, dtype=bool)
-        predictions = []
-        for i, ctrl in enumerate(controllers):
-            fix = OwnFix(fixes.t_s, k, float(fixes.x_m[i]), float(fixes.y_m[i]), float(fixes.heading_rad[i]),
+        entering_zone = np.zeros(n, dtype=bool)
+        shared = []
+        for i, agent in enumerate(agents):
+            fix = OwnFix(t_k, k, float(fixes.x_m[i]), float(fixes.y_m[i]), float(fixes.heading_rad[i]),
                          float(fixes.speed_mps[i]), float(fixes.pitch_rad[i]), float(fixes.trim_ml[i]))
-            ann = announced[i]
-            believed = ann.leader_index
-            weight = ann.outgoing_weight(k)
-            outgoing = None
-            if weight > 0.0:
-                outgoing = OutgoingLeader(ann.previous_leader, inbox[i][ann.previous_leader], weight)
-            out = ctrl.step(fix, believed, inbox[i][believed], outgoing)
+            step_out = agent.step(fix)
+            out = step_out.output
             cmd = out.command
             pitch_cmd[i], trim_cmd[i], heading_cmd[i] = cmd.pitch_cmd_rad, cmd.buoyancy_cmd_ml, cmd.heading_cmd_rad
             active[i] = out.mode != Mode.DORMANT
-            predictions.append(out.predicted_positions_m)
+            entering_zone[i] = step_out.entering_silent_zone
+            shared.append(agent.shared_trajectory(k, out))
             a["control/crab_angle_rad"][k, i] = cmd.crab_angle_rad
             a["control/rui"][k, i] = out.rui
             a["control/weight_scale_eta"][k, i] = out.weight_scale_eta
@@ -279,19 +233,10 @@ def run_mission(scenario, steps: int | None = None, progress: Callable[[int, int
             a["control/solver_status"][k, i] = int(out.solver_status)
             a["control/solver_iterations"][k, i] = out.solver_iterations
             a["control/reference_age_steps"][k, i] = out.reference_age_steps
-            a["control/believed_leader"][k, i] = believed
+            a["control/believed_leader"][k, i] = step_out.believed_leader
             a["control/reachable"][k, i] = out.reachable
             a["control/current_estimate_mps"][k, i] = out.current_estimate_mps
             a["control/predicted_positions_m"][k, i] = out.predicted_positions_m
-        # The glider's own prediction of where it is one step ahead: inside a zone means its
-        # report of this step is its last before the silence.
-        if zones:
-            ahead = np.stack([fixes.x_m, fixes.y_m], axis=1) + dt * a["control/current_estimate_mps"][k] + dt * (
-                fixes.speed_mps[:, None] * np.stack([np.cos(fixes.heading_rad), np.sin(fixes.heading_rad)], axis=1))
-            entering_zone = (np.asarray(in_any_zone(zones, fixes.x_m, fixes.y_m), dtype=bool)
-                             | np.asarray(in_any_zone(zones, ahead[:, 0], ahead[:, 1]), dtype=bool))
-        else:
-            entering_zone = np.zeros(n, dtype=bool)
         a["control/pitch_cmd_rad"][k] = pitch_cmd
         a["control/buoyancy_cmd_ml"][k] = trim_cmd
         a["control/heading_cmd_rad"][k] = heading_cmd
@@ -307,30 +252,23 @@ def run_mission(scenario, steps: int | None = None, progress: Callable[[int, int
         record_state(k + 1, state)
 
         # 5. Comms for the messages of step k (physics of s_k), visible from step k + 1.
-        traj = glider_comms.deliver(k, MessageKind.TRAJECTORY, true_positions, alive, off_diagonal)
-        links.record_step(k, traj.attempted, traj.delivered)
+        routing = router.route(k, true_positions)
+        traj = routing.trajectories
+        evaluator.record_links(k, traj.attempted, traj.delivered)
         senders, receivers = np.nonzero(traj.delivered)
         for i, j in zip(senders.tolist(), receivers.tolist()):
-            inbox[j][i] = SharedTrajectory(glider_index=i, step_index=k, positions_m=predictions[i], dt_s=dt)
-        comms_rows.extend(_event_rows(traj))
+            agents[j].receive_trajectory(shared[i])
         if rotation:
-            # The evaluator (node index n, ashore or on a support vessel, reached by satellite:
-            # no range limit) hears each glider's report and sends the newest announcement to
-            # every glider every step (the latched topic, relayed), each message through the
-            # channel model like any other.
-            node_positions = np.vstack([true_positions, evaluator_position])
-            rep = evaluator_comms.deliver(k, MessageKind.REPORT, node_positions, alive_nodes, to_evaluator)
-            for i in np.flatnonzero(rep.delivered[:n, n]).tolist():
-                reports[i] = GliderReport(i, k, float(fixes.x_m[i]), float(fixes.y_m[i]),
-                                          float(fixes.battery_fraction[i]))
-                report_silent[i] = entering_zone[i]
-            comms_rows.extend(_event_rows(rep))
-            ann_d = evaluator_comms.deliver(k, MessageKind.LEADER_ANNOUNCEMENT, node_positions, alive_nodes,
-                                            from_evaluator)
-            for j in np.flatnonzero(ann_d.delivered[n, :n]).tolist():
-                if latest_announcement.evaluation_index >= announced[j].evaluation_index:
-                    announced[j] = latest_announcement
-            comms_rows.extend(_event_rows(ann_d))
+            # The evaluator (ashore or on a support vessel, reached by satellite) hears each
+            # glider's report and sends the newest announcement to every glider every step
+            # (the latched topic, relayed).
+            for i in np.flatnonzero(routing.report_delivered(n)).tolist():
+                evaluator.receive_report(ReportMessage(
+                    GliderReport(i, k, float(fixes.x_m[i]), float(fixes.y_m[i]), float(fixes.battery_fraction[i])),
+                    bool(entering_zone[i])))
+            for j in np.flatnonzero(routing.announcement_delivered(n)).tolist():
+                agents[j].receive_announcement(latest_announcement)
+        comms_rows.extend(routing.event_rows())
         if progress is not None:
             progress(k + 1, n_steps)
     wall = time.perf_counter() - start_wall
@@ -341,26 +279,6 @@ def run_mission(scenario, steps: int | None = None, progress: Callable[[int, int
     return MissionResult(arrays=a, evaluations=log.evaluations, comms_events=events,
                          controller=base_config.name, seed=int(scenario.seed), scenario_mapping=scenario.to_mapping(),
                          wall_s=wall)
-
-
-def _outside_every_zone(scenario) -> np.ndarray:
-    """A position for the evaluator node that no silent zone contains (it is ashore), shape (2,) (m)."""
-    d = scenario.domain
-    return np.array([d.x_max_m + 1.0e6, d.y_max_m + 1.0e6])
-
-
-def _event_rows(deliveries) -> list[tuple]:
-    """(step, kind, source, destination, delivered, reason, distance) for every attempted message."""
-    src, dst = np.nonzero(deliveries.attempted)
-    if src.size == 0:
-        return []
-    delivered = deliveries.delivered[src, dst]
-    reason = deliveries.reason[src, dst]
-    distance = deliveries.distance_m[src, dst]
-    step, kind = int(deliveries.step_index), int(deliveries.kind)
-    return [(step, kind, int(s), int(d), bool(ok), int(r), float(m))
-            for s, d, ok, r, m in zip(src.tolist(), dst.tolist(), delivered.tolist(), reason.tolist(),
-                                      distance.tolist())]
 
 
 class ProgressBar:

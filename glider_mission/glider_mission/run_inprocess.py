@@ -24,7 +24,7 @@ CONTROLLER_LABELS = {"dmpc": "enhanced_dmpc", "mpc": "conventional_mpc", "adrc":
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str):  # argparse exits 2 already; keep its message, add the hint
         self.print_usage(sys.stderr)
-        sys.stderr.write(f"{self.prog}: error: {message}\n")
+        sys.stderr.write(f"{self.prog}: error: {message} (allowed: the options of --help)\n")
         raise SystemExit(2)
 
 

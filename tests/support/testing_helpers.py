@@ -8,7 +8,7 @@ import subprocess
 import pytest
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
-PYTHON_PACKAGES = ("ocean_env", "glider_plant", "glider_dmpc", "glider_leader")
+PYTHON_PACKAGES = ("ocean_env", "glider_plant", "glider_dmpc", "glider_leader", "glider_mission")
 ALL_PACKAGES = ("glider_msgs",) + PYTHON_PACKAGES
 
 

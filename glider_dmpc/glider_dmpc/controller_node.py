@@ -1,0 +1,248 @@
+"""The controller of one glider as a ROS 2 node, in the glider's namespace (/glider_<id>).
+
+It converts messages to the core's types, calls ``GliderAgent`` (the same object the
+in-process engine drives) and publishes. Lockstep: step k runs when the navigation fix
+of step k and the comms channel's delivery batch of step k - 1 have both arrived
+(docs/ros.md); nothing depends on the order in which they arrive.
+
+Run one glider per process:
+
+    ros2 run glider_dmpc controller_node --ros-args -r __ns:=/glider_1 \
+        -p glider_id:=1 -p scenario_path:=run/scenario.yaml -p use_sim_time:=true
+
+or several in one process (one node per glider, one executor; the composition
+convention for large fleets): ``controller_node --glider-ids 1,2,3 --ros-args -p
+scenario_path:=...``.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+from dataclasses import dataclass
+
+import numpy as np
+import rclpy
+from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+
+from glider_dmpc.agent import Announcement, GliderAgent
+from glider_dmpc.controller import OwnFix, SharedTrajectory
+from glider_dmpc.scenario_controller import config_from_scenario, plan_from_scenario
+from glider_msgs.msg import (ControlCommand, GliderReport, InboxBatch, NavigationFix, PredictedTrajectory,
+                             TrajectoryInput, TrajectoryState)
+from ocean_env.ros import qos, topics
+from ocean_env.scenario import ScenarioError, load_scenario
+
+CONTROLLER_CODES = {"enhanced_dmpc": ControlCommand.CONTROLLER_ENHANCED_DMPC,
+                    "conventional_mpc": ControlCommand.CONTROLLER_CONVENTIONAL_MPC,
+                    "adrc": ControlCommand.CONTROLLER_ADRC}
+
+
+@dataclass(frozen=True)
+class ControllerNodeParameters:
+    """The node's parameters, read once.
+
+    Attributes
+    ----------
+    glider_id : int
+        1..N; must match the namespace /glider_<id>.
+    scenario_path : str
+        The scenario as run (seed and controller type included).
+    frame_id : str
+        Mission frame name stamped on every message.
+    """
+
+    glider_id: int
+    scenario_path: str
+    frame_id: str
+
+
+def _descriptor(description: str, read_only: bool = True, integer_range=None) -> ParameterDescriptor:
+    d = ParameterDescriptor(description=description, read_only=read_only)
+    if integer_range is not None:
+        d.integer_range = [IntegerRange(from_value=integer_range[0], to_value=integer_range[1], step=1)]
+    return d
+
+
+def shared_trajectory(msg: PredictedTrajectory) -> SharedTrajectory:
+    positions = np.array([[s.x_m, s.y_m] for s in msg.states], dtype=float)
+    return SharedTrajectory(glider_index=int(msg.glider_id) - 1, step_index=int(msg.step_index),
+                            positions_m=positions, dt_s=float(msg.dt_s))
+
+
+def announcement(msg, dt_s: float) -> Announcement:
+    """The core's Announcement from a LeaderAnnouncement."""
+    alpha = math.exp(-msg.authority_decay_rate_per_s * dt_s)
+    return Announcement(evaluation_index=int(msg.evaluation_index), leader_index=int(msg.leader_id) - 1,
+                        previous_leader=int(msg.previous_leader_id) - 1 if msg.previous_leader_id else
+                        int(msg.leader_id) - 1,
+                        switch_start_step=int(msg.step_index) if msg.switched else -1, alpha=alpha)
+
+
+class ControllerNode(Node):
+    """One glider's controller (see the module docstring)."""
+
+    def __init__(self, glider_id: int | None = None, namespace: str | None = None) -> None:
+        kwargs = {"namespace": namespace} if namespace else {}
+        super().__init__("controller", **kwargs)
+        self.declare_parameter("glider_id", glider_id if glider_id is not None else 1,
+                               _descriptor("this glider's id, 1..N (namespace /glider_<id>)",
+                                           integer_range=(1, 65535)))
+        self.declare_parameter("scenario_path", "", _descriptor("scenario YAML as run (seed, controller type)"))
+        self.declare_parameter("frame_id", "mission", _descriptor("mission frame name stamped on messages"))
+        self.params = ControllerNodeParameters(
+            glider_id=int(self.get_parameter("glider_id").value),
+            scenario_path=str(self.get_parameter("scenario_path").value),
+            frame_id=str(self.get_parameter("frame_id").value))
+        scenario = load_scenario(self.params.scenario_path)
+        n = scenario.formation.glider_count
+        if not 1 <= self.params.glider_id <= n:
+            raise ValueError(f"parameter glider_id = {self.params.glider_id}: allowed 1..{n} (the scenario's "
+                             f"formation.glider_count)")
+        self.index = self.params.glider_id - 1
+        self.dt_s = float(scenario.mission.dt_s)
+        self.start_time_s = float(scenario.mission.start_time_s)
+        config = config_from_scenario(scenario)
+        from glider_leader.election import LeaderConfig
+
+        self.agent = GliderAgent(plan_from_scenario(scenario, self.index), config,
+                                 int(scenario.formation.leader_index), LeaderConfig.from_scenario(scenario).alpha)
+        self.controller_code = CONTROLLER_CODES[scenario.controller.type]
+        # A new incarnation at every start: the simulator rejects commands of an older one.
+        self.incarnation = int.from_bytes(os.urandom(6), "big")
+        self._fixes: dict[int, NavigationFix] = {}
+        self._inboxes: dict[int, InboxBatch] = {}
+        self._next_step = 0
+        self.command_pub = self.create_publisher(ControlCommand, topics.CONTROL_COMMAND, qos.CONTROL)
+        self.trajectory_pub = self.create_publisher(PredictedTrajectory, topics.PREDICTED_TRAJECTORY, qos.CONTROL)
+        self.report_pub = self.create_publisher(GliderReport, topics.REPORT, qos.CONTROL)
+        self.create_subscription(NavigationFix, topics.NAVIGATION_FIX, self._on_fix, qos.CONTROL)
+        self.create_subscription(InboxBatch, topics.INBOX, self._on_inbox, qos.CONTROL)
+
+    # Callbacks store, then step.
+    def _on_fix(self, msg: NavigationFix) -> None:
+        if int(msg.step_index) >= self._next_step:
+            self._fixes[int(msg.step_index)] = msg
+        self._try_step()
+
+    def _on_inbox(self, msg: InboxBatch) -> None:
+        if int(msg.step_index) + 1 >= self._next_step:
+            self._inboxes[int(msg.step_index)] = msg
+        self._try_step()
+
+    def _try_step(self) -> None:
+        while True:
+            k = self._next_step
+            fix = self._fixes.get(k)
+            if fix is None or (k > 0 and (k - 1) not in self._inboxes):
+                return
+            if k > 0:
+                batch = self._inboxes.pop(k - 1)
+                for traj in batch.trajectories:
+                    self.agent.receive_trajectory(shared_trajectory(traj))
+                for ann in batch.announcements:
+                    self.agent.receive_announcement(announcement(ann, self.dt_s))
+            del self._fixes[k]
+            self._step(fix)
+            self._next_step = k + 1
+
+    def _step(self, fix_msg: NavigationFix) -> None:
+        k = int(fix_msg.step_index)
+        # The step's time from its index, exactly as the in-process engine computes it.
+        fix = OwnFix(self.start_time_s + k * self.dt_s, k, fix_msg.x_m, fix_msg.y_m,
+                     fix_msg.heading_rad, fix_msg.speed_through_water_mps, abs(fix_msg.pitch_rad),
+                     abs(fix_msg.net_buoyancy_ml))
+        result = self.agent.step(fix)
+        out = result.output
+        header_stamp = fix_msg.header.stamp
+        traj = PredictedTrajectory()
+        traj.header.stamp = header_stamp
+        traj.header.frame_id = self.params.frame_id
+        traj.glider_id = self.params.glider_id
+        traj.step_index = k
+        traj.incarnation = self.incarnation
+        traj.leader_id = result.believed_leader + 1
+        traj.is_leader = result.believed_leader == self.index
+        traj.dt_s = self.dt_s
+        traj.states = [TrajectoryState(x_m=float(p[0]), y_m=float(p[1]), heading_rad=0.0,
+                                       speed_through_water_mps=0.0) for p in out.predicted_positions_m]
+        traj.inputs = [TrajectoryInput() for _ in range(len(traj.states) - 1)]
+        report = GliderReport()
+        report.header.stamp = header_stamp
+        report.header.frame_id = self.params.frame_id
+        report.glider_id = self.params.glider_id
+        report.step_index = k
+        report.incarnation = self.incarnation
+        report.x_m = fix_msg.x_m
+        report.y_m = fix_msg.y_m
+        report.battery_fraction = fix_msg.battery_fraction
+        report.entering_silent_zone = bool(result.entering_silent_zone)
+        cmd = ControlCommand()
+        cmd.header.stamp = header_stamp
+        cmd.header.frame_id = self.params.frame_id
+        cmd.glider_id = self.params.glider_id
+        cmd.step_index = k
+        cmd.incarnation = self.incarnation
+        cmd.controller = self.controller_code
+        cmd.mode = int(out.mode)
+        cmd.transition_from_mode = int(out.transition_from_mode)
+        cmd.transition_fraction = float(out.transition_fraction)
+        cmd.pitch_cmd_rad = out.command.pitch_cmd_rad
+        cmd.buoyancy_cmd_ml = out.command.buoyancy_cmd_ml
+        cmd.heading_cmd_rad = out.command.heading_cmd_rad
+        cmd.crab_angle_rad = out.command.crab_angle_rad
+        cmd.reachable = bool(out.reachable)
+        cmd.rui = float(out.rui)
+        cmd.weight_scale_eta = float(out.weight_scale_eta)
+        cmd.current_estimate_mps.x = float(out.current_estimate_mps[0])
+        cmd.current_estimate_mps.y = float(out.current_estimate_mps[1])
+        cmd.solver_status = int(out.solver_status)
+        cmd.solver_iterations = int(out.solver_iterations)
+        cmd.solve_time_s = float(out.solve_time_s)
+        # The channel's inputs first, the command last: the simulator waits for the commands and
+        # the channel's acknowledgement, so the order only shortens the step.
+        self.trajectory_pub.publish(traj)
+        self.report_pub.publish(report)
+        self.command_pub.publish(cmd)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = list(sys.argv if argv is None else argv)
+    glider_ids: list[int] = []
+    if "--glider-ids" in args:
+        i = args.index("--glider-ids")
+        try:
+            glider_ids = [int(x) for x in args[i + 1].split(",") if x]
+        except (IndexError, ValueError):
+            sys.stderr.write("controller_node: --glider-ids needs a comma-separated list of ids, e.g. 1,2,3\n")
+            return 2
+        del args[i:i + 2]
+    rclpy.init(args=args)
+    nodes = []
+    try:
+        if glider_ids:
+            nodes = [ControllerNode(glider_id=g, namespace=f"/glider_{g}") for g in glider_ids]
+        else:
+            nodes = [ControllerNode()]
+        executor = SingleThreadedExecutor()
+        for node in nodes:
+            executor.add_node(node)
+        executor.spin()
+    except (ScenarioError, ValueError) as err:
+        sys.stderr.write(f"controller_node: {err}\n")
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        for node in nodes:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

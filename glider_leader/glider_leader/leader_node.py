@@ -1,0 +1,163 @@
+"""The leader-election node: the fleet's leader evaluator (``glider_leader.evaluator``) over ROS.
+
+Lockstep (docs/ros.md): at ``/simulation/step`` k, once the comms channel's evaluator
+inbox of step k - 1 has arrived (reports and the trajectory exchange's fate), it runs
+the evaluation of step k; an evaluation is published on ``/leader/announcement``
+(latched: transient local, keep last 1) with its whole score table; then it
+acknowledges step k on ``/simulation/ack`` with the index of the newest announcement,
+so that the channel relays exactly that one.
+
+Without leader rotation (the baselines) it evaluates nothing and only acknowledges.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from dataclasses import dataclass
+
+import numpy as np
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+
+from glider_leader.election import GliderReport, LeaderConfig
+from glider_leader.evaluator import Evaluator, ReportMessage, launch_reports
+from glider_msgs.msg import EvaluatorInbox, LeaderAnnouncement, LeaderCandidateScore, LockstepSignal
+from ocean_env.ros import qos, topics
+from ocean_env.ros.sim_time import stamp_of
+from ocean_env.scenario import ScenarioError, load_scenario
+
+
+@dataclass(frozen=True)
+class LeaderNodeParameters:
+    """Read once: the scenario as run, and the frame name."""
+
+    scenario_path: str
+    frame_id: str
+
+
+def announcement_message(ev, config: LeaderConfig, t_s: float, frame_id: str) -> LeaderAnnouncement:
+    """LeaderAnnouncement of an Evaluation, field by field (ids are index + 1)."""
+    msg = LeaderAnnouncement()
+    msg.header.stamp, msg.header.frame_id = stamp_of(t_s), frame_id
+    msg.step_index, msg.evaluation_index, msg.trigger = int(ev.step_index), int(ev.evaluation_index), int(ev.trigger)
+    msg.leader_id, msg.previous_leader_id = int(ev.leader) + 1, int(ev.previous_leader) + 1
+    msg.switched, msg.no_eligible_candidate = bool(ev.switched), bool(ev.no_eligible_candidate)
+    msg.switch_start_time = stamp_of(t_s)
+    msg.authority_decay_rate_per_s = float(config.switch_rate_per_s)
+    msg.weight_energy, msg.weight_position, msg.weight_comm = config.w_energy, config.w_position, config.w_comm
+    msg.energy_threshold, msg.position_match_threshold = config.energy_threshold, config.position_threshold
+    msg.position_tolerance_m = config.sigma_p_m
+    center = np.asarray(ev.formation_center_m, dtype=float)
+    msg.formation_center.x = float(center[0]) if np.isfinite(center[0]) else 0.0
+    msg.formation_center.y = float(center[1]) if np.isfinite(center[1]) else 0.0
+    rows = []
+    for c in ev.candidates:
+        row = LeaderCandidateScore()
+        row.glider_id = int(c.glider_index) + 1
+        for name in ("energy_fraction", "distance_to_center_m", "position_match", "comm_quality", "energy_normalized",
+                     "position_normalized", "comm_normalized", "score"):
+            value = float(getattr(c, name))
+            setattr(row, name, value if np.isfinite(value) else 0.0)
+        for name in ("energy_eligible", "position_eligible", "reachable", "eligible"):
+            setattr(row, name, bool(getattr(c, name)))
+        rows.append(row)
+    msg.candidates = rows
+    return msg
+
+
+class LeaderNode(Node):
+    """See the module docstring."""
+
+    def __init__(self) -> None:
+        super().__init__("leader")
+        self.declare_parameter("scenario_path", "", ParameterDescriptor(
+            description="scenario YAML as run (seed, controller type)", read_only=True))
+        self.declare_parameter("frame_id", "mission", ParameterDescriptor(
+            description="mission frame name stamped on messages", read_only=True))
+        self.params = LeaderNodeParameters(scenario_path=str(self.get_parameter("scenario_path").value),
+                                           frame_id=str(self.get_parameter("frame_id").value))
+        scenario = load_scenario(self.params.scenario_path)
+        from glider_dmpc.scenario_controller import config_from_scenario
+
+        self.rotation = bool(config_from_scenario(scenario).features.leader_rotation)
+        self.n = scenario.formation.glider_count
+        self.dt_s = float(scenario.mission.dt_s)
+        self.start_time_s = float(scenario.mission.start_time_s)
+        self.config = LeaderConfig.from_scenario(scenario)
+        self.evaluator = Evaluator(self.config, self.n, int(scenario.formation.leader_index), launch_reports(scenario))
+        self.incarnation = int.from_bytes(os.urandom(6), "big")
+        self.latest_evaluation_index = -1
+        self._steps: set[int] = set()
+        self._inboxes: dict[int, EvaluatorInbox] = {}
+        self._next_step = 0
+        self.announcement_pub = self.create_publisher(LeaderAnnouncement, topics.LEADER_ANNOUNCEMENT, qos.LATCHED)
+        self.ack_pub = self.create_publisher(LockstepSignal, topics.ACK, qos.CONTROL)
+        self.create_subscription(LockstepSignal, topics.STEP, self._on_step, qos.CONTROL)
+        self.create_subscription(EvaluatorInbox, topics.EVALUATOR_INBOX, self._on_inbox, qos.CONTROL)
+
+    def _on_step(self, msg: LockstepSignal) -> None:
+        if msg.source == LockstepSignal.SOURCE_SIMULATOR and int(msg.step_index) >= self._next_step:
+            self._steps.add(int(msg.step_index))
+        self._try_step()
+
+    def _on_inbox(self, msg: EvaluatorInbox) -> None:
+        if int(msg.step_index) + 1 >= self._next_step:
+            self._inboxes[int(msg.step_index)] = msg
+        self._try_step()
+
+    def _try_step(self) -> None:
+        while self._next_step in self._steps and (self._next_step == 0 or (self._next_step - 1) in self._inboxes):
+            k = self._next_step
+            self._steps.discard(k)
+            if k > 0:
+                self._apply_inbox(self._inboxes.pop(k - 1))
+            t_s = self.start_time_s + k * self.dt_s
+            if self.rotation:
+                step = self.evaluator.step(k, t_s)
+                if step.evaluation is not None:
+                    self.announcement_pub.publish(announcement_message(step.evaluation, self.config, t_s,
+                                                                       self.params.frame_id))
+                    self.latest_evaluation_index = int(step.evaluation.evaluation_index)
+            ack = LockstepSignal(step_index=k, source=LockstepSignal.SOURCE_LEADER, incarnation=self.incarnation,
+                                 latest_evaluation_index=self.latest_evaluation_index)
+            ack.header.stamp, ack.header.frame_id = stamp_of(t_s), self.params.frame_id
+            self.ack_pub.publish(ack)
+            self._next_step = k + 1
+
+    def _apply_inbox(self, msg: EvaluatorInbox) -> None:
+        n = int(msg.glider_count)
+        attempted = np.array(msg.trajectory_attempted, dtype=bool).reshape(n, n)
+        delivered = np.array(msg.trajectory_delivered, dtype=bool).reshape(n, n)
+        self.evaluator.record_links(int(msg.step_index), attempted, delivered)
+        for r in msg.reports:
+            self.evaluator.receive_report(ReportMessage(
+                GliderReport(int(r.glider_id) - 1, int(r.step_index), float(r.x_m), float(r.y_m),
+                             float(r.battery_fraction)), bool(r.entering_silent_zone)))
+
+
+def main(argv: list[str] | None = None) -> int:
+    rclpy.init(args=argv)
+    node = None
+    try:
+        node = LeaderNode()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        executor.spin()
+    except (ScenarioError, ValueError) as err:
+        sys.stderr.write(f"leader_node: {err}\n")
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

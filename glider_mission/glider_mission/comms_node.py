@@ -1,0 +1,234 @@
+"""The comms channel node: relays the gliders' and the evaluator's messages, or drops them.
+
+For step k it collects what was sent (every glider's ``predicted_trajectory`` and
+``report`` of step k, the evaluator's acknowledgement of step k with the newest
+announcement), takes the true positions of step k from the simulator's ground truth
+(``/glider_<id>/state``: the physical channel depends on where the gliders really
+are), asks ``ChannelRouter`` (the same as the in-process engine's) what is delivered,
+and publishes one ``inbox`` batch per glider, one ``/leader/evaluator_inbox``, a
+``/comms/events`` message for every message (delivered or dropped, with the reason),
+and finally its acknowledgement of step k on ``/simulation/ack``. Silent-zone
+blackouts are thus dropped topics, each one recorded.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from dataclasses import dataclass
+
+import numpy as np
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+
+from glider_mission.channel import ChannelRouter
+from glider_msgs.msg import (CommsEvent, EvaluatorInbox, GliderReport, GliderState, InboxBatch, LeaderAnnouncement,
+                             LockstepSignal, PredictedTrajectory)
+from ocean_env.comms import MessageKind
+from ocean_env.ros import qos, topics
+from ocean_env.ros.sim_time import stamp_of
+from ocean_env.scenario import ScenarioError, load_scenario
+
+_KIND_TOPIC = {MessageKind.TRAJECTORY: topics.PREDICTED_TRAJECTORY, MessageKind.REPORT: topics.REPORT}
+
+
+@dataclass(frozen=True)
+class CommsNodeParameters:
+    """Read once: the scenario as run, and the frame name."""
+
+    scenario_path: str
+    frame_id: str
+
+
+class _Step:
+    """What has arrived for one step."""
+
+    def __init__(self, n: int) -> None:
+        self.positions = np.full((n, 2), np.nan)
+        self.have_state = np.zeros(n, dtype=bool)
+        self.trajectories: list[PredictedTrajectory | None] = [None] * n
+        self.reports: list[GliderReport | None] = [None] * n
+        self.leader_ack: LockstepSignal | None = None
+
+
+class CommsNode(Node):
+    """See the module docstring."""
+
+    def __init__(self) -> None:
+        super().__init__("comms")
+        self.declare_parameter("scenario_path", "", ParameterDescriptor(
+            description="scenario YAML as run (seed, controller type)", read_only=True))
+        self.declare_parameter("frame_id", "mission", ParameterDescriptor(
+            description="mission frame name stamped on messages", read_only=True))
+        self.params = CommsNodeParameters(scenario_path=str(self.get_parameter("scenario_path").value),
+                                          frame_id=str(self.get_parameter("frame_id").value))
+        scenario = load_scenario(self.params.scenario_path)
+        from glider_dmpc.scenario_controller import config_from_scenario
+
+        self.rotation = bool(config_from_scenario(scenario).features.leader_rotation)
+        self.n = scenario.formation.glider_count
+        self.dt_s = float(scenario.mission.dt_s)
+        self.start_time_s = float(scenario.mission.start_time_s)
+        self.router = ChannelRouter(scenario, with_evaluator=self.rotation)
+        self.incarnation = int.from_bytes(os.urandom(6), "big")
+        self._steps: dict[int, _Step] = {}
+        self._announcements: dict[int, LeaderAnnouncement] = {}
+        self._next_step = 0
+        n = self.n
+        self.inbox_pubs = [self.create_publisher(InboxBatch, topics.glider_topic(i, topics.INBOX), qos.CONTROL)
+                           for i in range(n)]
+        self.evaluator_pub = self.create_publisher(EvaluatorInbox, topics.EVALUATOR_INBOX, qos.CONTROL)
+        self.events_pub = self.create_publisher(CommsEvent, topics.COMMS_EVENTS, qos.EVENTS)
+        self.ack_pub = self.create_publisher(LockstepSignal, topics.ACK, qos.CONTROL)
+        for i in range(n):
+            self.create_subscription(GliderState, topics.glider_topic(i, topics.STATE), self._on_state, qos.TRUTH)
+            self.create_subscription(PredictedTrajectory, topics.glider_topic(i, topics.PREDICTED_TRAJECTORY),
+                                     self._on_trajectory, qos.CONTROL)
+            self.create_subscription(GliderReport, topics.glider_topic(i, topics.REPORT), self._on_report,
+                                     qos.CONTROL)
+        self.create_subscription(LeaderAnnouncement, topics.LEADER_ANNOUNCEMENT, self._on_announcement, qos.LATCHED)
+        self.create_subscription(LockstepSignal, topics.ACK, self._on_ack, qos.CONTROL)
+        from rclpy.clock import Clock, ClockType
+        self._wall = Clock(clock_type=ClockType.STEADY_TIME)
+        self._last_progress = self._wall.now()
+        self.create_timer(5.0, self._report_stall, clock=self._wall)
+
+    def _report_stall(self) -> None:
+        """Say what step k still waits for when nothing moved for 5 s (diagnostic, wall clock)."""
+        if (self._wall.now() - self._last_progress).nanoseconds < 5e9:
+            return
+        slot = self._steps.get(self._next_step)
+        if slot is None:
+            self.get_logger().info(f"waiting for anything of step {self._next_step}")
+            return
+        missing = [f"state of {i + 1}" for i in np.flatnonzero(~slot.have_state)]
+        missing += [f"trajectory of {i + 1}" for i, t in enumerate(slot.trajectories) if t is None]
+        if self.rotation:
+            missing += [f"report of {i + 1}" for i, r in enumerate(slot.reports) if r is None]
+        if slot.leader_ack is None:
+            missing.append("leader acknowledgement")
+        elif int(slot.leader_ack.latest_evaluation_index) >= 0 and \
+                int(slot.leader_ack.latest_evaluation_index) not in self._announcements:
+            missing.append(f"announcement {slot.leader_ack.latest_evaluation_index}")
+        self.get_logger().warning(f"step {self._next_step} waits for: {', '.join(missing)}")
+
+    def _slot(self, k: int) -> _Step | None:
+        if k < self._next_step:
+            return None  # a late duplicate of a finished step
+        return self._steps.setdefault(k, _Step(self.n))
+
+    # Callbacks store, then step.
+    def _on_state(self, msg: GliderState) -> None:
+        slot = self._slot(int(msg.step_index))
+        if slot is not None and 1 <= msg.glider_id <= self.n:
+            slot.positions[msg.glider_id - 1] = (msg.x_m, msg.y_m)
+            slot.have_state[msg.glider_id - 1] = True
+        self._try_route()
+
+    def _on_trajectory(self, msg: PredictedTrajectory) -> None:
+        slot = self._slot(int(msg.step_index))
+        if slot is not None and 1 <= msg.glider_id <= self.n:
+            slot.trajectories[msg.glider_id - 1] = msg
+        self._try_route()
+
+    def _on_report(self, msg: GliderReport) -> None:
+        slot = self._slot(int(msg.step_index))
+        if slot is not None and 1 <= msg.glider_id <= self.n:
+            slot.reports[msg.glider_id - 1] = msg
+        self._try_route()
+
+    def _on_announcement(self, msg: LeaderAnnouncement) -> None:
+        self._announcements[int(msg.evaluation_index)] = msg
+        self._try_route()
+
+    def _on_ack(self, msg: LockstepSignal) -> None:
+        if msg.source == LockstepSignal.SOURCE_LEADER:
+            slot = self._slot(int(msg.step_index))
+            if slot is not None:
+                slot.leader_ack = msg
+            self._try_route()
+
+    def _ready(self, slot: _Step) -> bool:
+        if not slot.have_state.all() or any(t is None for t in slot.trajectories):
+            return False
+        if slot.leader_ack is None:
+            return False
+        if self.rotation:
+            if any(r is None for r in slot.reports):
+                return False
+            latest = int(slot.leader_ack.latest_evaluation_index)
+            if latest >= 0 and latest not in self._announcements:
+                return False
+        return True
+
+    def _try_route(self) -> None:
+        while self._next_step in self._steps and self._ready(self._steps[self._next_step]):
+            k = self._next_step
+            self._route(k, self._steps.pop(k))
+            self._next_step = k + 1
+            self._last_progress = self._wall.now()
+
+    def _route(self, k: int, slot: _Step) -> None:
+        n = self.n
+        stamp = stamp_of(self.start_time_s + k * self.dt_s)
+        routing = self.router.route(k, slot.positions)
+        traj = routing.trajectories
+        latest = int(slot.leader_ack.latest_evaluation_index)
+        announcement = self._announcements.get(latest) if latest >= 0 else None
+        ann_ok = routing.announcement_delivered(n)
+        for j in range(n):
+            batch = InboxBatch(step_index=k, destination_id=j + 1)
+            batch.header.stamp, batch.header.frame_id = stamp, self.params.frame_id
+            batch.trajectories = [slot.trajectories[i] for i in np.flatnonzero(traj.delivered[:, j]).tolist()]
+            if announcement is not None and ann_ok[j]:
+                batch.announcements = [announcement]
+            self.inbox_pubs[j].publish(batch)
+        inbox = EvaluatorInbox(step_index=k, glider_count=n)
+        inbox.header.stamp, inbox.header.frame_id = stamp, self.params.frame_id
+        inbox.reports = [slot.reports[i] for i in np.flatnonzero(routing.report_delivered(n)).tolist()]
+        inbox.trajectory_attempted = [bool(v) for v in traj.attempted.ravel()]
+        inbox.trajectory_delivered = [bool(v) for v in traj.delivered.ravel()]
+        self.evaluator_pub.publish(inbox)
+        for step, kind, src, dst, delivered, reason, distance in routing.event_rows():
+            ev = CommsEvent(step_index=step, delivered=delivered, reason=reason, distance_m=distance,
+                            message_step_index=step)
+            ev.header.stamp, ev.header.frame_id = stamp, self.params.frame_id
+            # Index N is the evaluator: id 0 (the leader-election node) in CommsEvent.
+            ev.source_id = 0 if src == n else src + 1
+            ev.destination_id = 0 if dst == n else dst + 1
+            if kind == MessageKind.LEADER_ANNOUNCEMENT:
+                ev.topic = topics.LEADER_ANNOUNCEMENT
+            else:
+                ev.topic = topics.glider_topic(src, _KIND_TOPIC[MessageKind(kind)])
+            self.events_pub.publish(ev)
+        ack = LockstepSignal(step_index=k, source=LockstepSignal.SOURCE_COMMS, incarnation=self.incarnation,
+                             latest_evaluation_index=-1)
+        ack.header.stamp, ack.header.frame_id = stamp, self.params.frame_id
+        self.ack_pub.publish(ack)
+
+
+def main(argv: list[str] | None = None) -> int:
+    rclpy.init(args=argv)
+    node = None
+    try:
+        node = CommsNode()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        executor.spin()
+    except (ScenarioError, ValueError) as err:
+        sys.stderr.write(f"comms_node: {err}\n")
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

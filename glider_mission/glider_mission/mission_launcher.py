@@ -1,0 +1,267 @@
+"""Command line of bringup_scripts/run_mission.sh: the distributed mission, one process per node.
+
+Starts the comms channel node, the leader-election node, one controller node per
+glider (namespace /glider_<id>; or several per process with --gliders-per-process) and
+the simulator node, each a separate process on DDS in this shell's ROS_DOMAIN_ID, and
+waits for the simulator to finish the mission. Every node reads the same scenario file,
+written into the run directory first (seed and controller type included). Logs go to
+<out>/logs/<node>.log. With --compare-inprocess the same mission is then flown by the
+in-process engine and the largest difference of the true trajectories is printed.
+
+This module starts and supervises processes; it does not import rclpy.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import pathlib
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+CONTROLLER_CHOICES = ("dmpc", "mpc", "adrc")
+STATE_COLUMNS = ("state/x_m", "state/y_m", "state/heading_rad", "state/speed_mps", "state/depth_m",
+                 "state/energy_j")
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):
+        self.print_usage(sys.stderr)
+        sys.stderr.write(f"{self.prog}: error: {message} (allowed: the options of --help)\n")
+        raise SystemExit(2)
+
+
+def _int_at_least(name: str, low: int):
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} {text!r}: must be an integer >= {low}") from None
+        if value < low:
+            raise argparse.ArgumentTypeError(f"{name} {text!r}: must be an integer >= {low}")
+        return value
+    return parse
+
+
+def _positive_float(name: str):
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} {text!r}: must be a number > 0") from None
+        if not (value > 0.0 and np.isfinite(value)):
+            raise argparse.ArgumentTypeError(f"{name} {text!r}: must be a number > 0")
+        return value
+    return parse
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="run_mission.sh", description="Fly a mission as a distributed ROS 2 system (one process "
+                "per node, lockstep simulated time).",
+                epilog="Exit status: 0 mission flown; 1 a node failed or the mission did not complete; "
+                       "2 bad argument or bad scenario file.")
+    p.add_argument("scenario", nargs="?", default="default", metavar="SCENARIO",
+                   help="scenario file or shipped name (default: default)")
+    p.add_argument("--controller", choices=CONTROLLER_CHOICES, default=None,
+                   help="controller of every glider (default: the scenario's)")
+    p.add_argument("--seed", type=_int_at_least("--seed", 0), default=None, help="seed (default: the scenario's)")
+    p.add_argument("--steps", type=_int_at_least("--steps", 1), default=None,
+                   help="fly only the first N steps (default: the whole mission)")
+    p.add_argument("--out", default=None, metavar="DIR",
+                   help="run directory (default: runs/mission/<scenario>-<controller>-seed<seed>)")
+    p.add_argument("--deadline-s", type=_positive_float("--deadline-s"), default=30.0,
+                   help="wall-clock time a step waits for every command (default 30)")
+    p.add_argument("--startup-timeout-s", type=_positive_float("--startup-timeout-s"), default=60.0,
+                   help="wall-clock time to wait for every node before step 0 (default 60)")
+    p.add_argument("--gliders-per-process", type=_int_at_least("--gliders-per-process", 1), default=1,
+                   help="controller nodes hosted by one process (default 1)")
+    p.add_argument("--compare-inprocess", action="store_true",
+                   help="also fly the mission in-process and print the largest trajectory difference")
+    p.add_argument("--no-bag", action="store_true", help="do not record the run (default: record every topic)")
+    p.add_argument("--json", action="store_true", help="one JSON object on the last line of stdout")
+    p.add_argument("--check-only", action="store_true", help=argparse.SUPPRESS)
+    return p
+
+
+def _recorder_params(scenario, bag_dir: pathlib.Path) -> str:
+    """The recorder's parameter file: the bag directory and the run's metadata (scenario, seed,
+    git revision, package versions) as a JSON string (a -p value would be parsed as YAML)."""
+    import yaml
+
+    from glider_mission.record import git_revision, package_versions
+    from ocean_env.scenario import dump_scenario
+
+    meta = {"scenario_name": scenario.name, "seed": str(scenario.seed), "controller": scenario.controller.type,
+            "git_revision": git_revision(), "package_versions": json.dumps(package_versions(), sort_keys=True),
+            "scenario_yaml": dump_scenario(scenario)}
+    return yaml.safe_dump({"/**": {"ros__parameters": {"output_dir": str(bag_dir), "use_sim_time": True,
+                                                        "metadata_json": json.dumps(meta, sort_keys=True)}}})
+
+
+def _node_commands(args, scenario, scenario_path: pathlib.Path, out: pathlib.Path,
+                   expect_recorder: bool = False) -> list[tuple[str, list[str]]]:
+    py = sys.executable
+    common = ["-p", f"scenario_path:={scenario_path}"]
+    n = scenario.formation.glider_count
+    cmds = [("comms", [py, "-m", "glider_mission.comms_node", "--ros-args", *common, "-p", "use_sim_time:=true"]),
+            ("leader", [py, "-m", "glider_leader.leader_node", "--ros-args", *common, "-p", "use_sim_time:=true"])]
+    ids = list(range(1, n + 1))
+    per = args.gliders_per_process
+    for start in range(0, n, per):
+        group = ids[start:start + per]
+        if len(group) == 1:
+            g = group[0]
+            cmds.append((f"controller_{g}", [py, "-m", "glider_dmpc.controller_node", "--ros-args", "-r",
+                                             f"__ns:=/glider_{g}", "-p", f"glider_id:={g}", *common,
+                                             "-p", "use_sim_time:=true"]))
+        else:
+            cmds.append((f"controllers_{group[0]}-{group[-1]}",
+                         [py, "-m", "glider_dmpc.controller_node", "--glider-ids", ",".join(map(str, group)),
+                          "--ros-args", *common, "-p", "use_sim_time:=true"]))
+    sim = [py, "-m", "glider_plant.simulator_node", "--ros-args", *common, "-p", f"output_dir:={out}",
+           "-p", f"command_deadline_s:={args.deadline_s}", "-p", f"startup_timeout_s:={args.startup_timeout_s}",
+           "-p", f"expect_recorder:={'true' if expect_recorder else 'false'}"]
+    if args.steps is not None:
+        sim += ["-p", f"steps:={args.steps}"]
+    cmds.append(("simulator", sim))
+    return cmds
+
+
+def _stop(procs: dict, grace_s: float = 5.0) -> dict:
+    """SIGINT every process still running, SIGKILL what is left after ``grace_s``; their exit codes."""
+    for p in procs.values():
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)
+    end = time.monotonic() + grace_s
+    for p in procs.values():
+        try:
+            p.wait(timeout=max(0.0, end - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+    return {name: p.returncode for name, p in procs.items()}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    from glider_mission.engine import scenario_for_run
+    from glider_mission.run_inprocess import _resolve_scenario
+    from ocean_env.scenario import ScenarioError, dump_scenario
+
+    try:
+        scenario = scenario_for_run(_resolve_scenario(args.scenario), args.controller, args.seed)
+    except (ScenarioError, ValueError) as err:
+        sys.stderr.write(f"run_mission.sh: scenario error: {err}\n")
+        return 2
+    if args.steps is not None and args.steps > scenario.mission.step_count():
+        sys.stderr.write(f"run_mission.sh: --steps {args.steps}: must be <= the mission's "
+                         f"{scenario.mission.step_count()} steps\n")
+        return 2
+    controller = scenario.controller.type
+    if args.check_only:
+        return 0
+    # A fresh directory per run by default (the wall-clock time names it; nothing else uses it).
+    out = pathlib.Path(args.out) if args.out else pathlib.Path(
+        "runs", "mission", f"{scenario.name}-{controller}-seed{scenario.seed}-{time.strftime('%Y%m%d-%H%M%S')}")
+    out = out.resolve()
+    if out.exists() and not out.is_dir():
+        sys.stderr.write(f"run_mission.sh: --out {out}: exists and is not a directory\n")
+        return 2
+    bag_dir = out / "bag"
+    if not args.no_bag and bag_dir.exists():
+        sys.stderr.write(f"run_mission.sh: --out {out}: holds the bag of an earlier run ({bag_dir}); allowed: a new "
+                         "or empty run directory\n")
+        return 2
+    (out / "logs").mkdir(parents=True, exist_ok=True)
+    log_path = out / "simulator_log.npz"
+    if log_path.exists():
+        log_path.unlink()
+    scenario_path = out / "scenario.yaml"
+    scenario_path.write_text(dump_scenario(scenario), encoding="utf-8")
+    steps = args.steps if args.steps is not None else scenario.mission.step_count()
+    print(f"[run_mission] {scenario.name}, {controller}, seed {scenario.seed}, {scenario.formation.glider_count} "
+          f"gliders, {steps} steps; ROS_DOMAIN_ID {os.environ.get('ROS_DOMAIN_ID', '0')}; run directory {out}",
+          flush=True)
+    procs: dict[str, subprocess.Popen] = {}
+    recorder: dict[str, subprocess.Popen] = {}
+    start = time.monotonic()
+    failure = None
+    try:
+        if not args.no_bag:
+            params = out / "recorder_params.yaml"
+            params.write_text(_recorder_params(scenario, bag_dir), encoding="utf-8")
+            log = open(out / "logs" / "recorder.log", "wb")
+            recorder["recorder"] = subprocess.Popen(
+                [sys.executable, "-m", "glider_mission.recorder_node", "--ros-args", "--params-file", str(params)],
+                stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+            log.close()
+        for name, cmd in _node_commands(args, scenario, scenario_path, out, expect_recorder=not args.no_bag):
+            log = open(out / "logs" / f"{name}.log", "wb")
+            procs[name] = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+            log.close()
+        sim = procs["simulator"]
+        while sim.poll() is None:
+            dead = [n for n, p in procs.items() if n != "simulator" and p.poll() is not None]
+            if dead:
+                failure = f"node(s) {', '.join(dead)} exited during the mission (see {out / 'logs'})"
+                break
+            time.sleep(0.2)
+    except KeyboardInterrupt:
+        failure = "interrupted"
+    finally:
+        codes = _stop(procs)
+        # The recorder last: it takes what DDS still holds, then closes the bag (metadata.yaml).
+        codes.update(_stop(recorder))
+    wall = time.monotonic() - start
+    if failure is None and recorder and codes.get("recorder") != 0:
+        failure = f"the recorder exited with status {codes.get('recorder')} (see {out / 'logs' / 'recorder.log'})"
+    if failure is None and codes.get("simulator") != 0:
+        failure = f"the simulator exited with status {codes.get('simulator')} (see {out / 'logs' / 'simulator.log'})"
+    if failure is None and not log_path.exists():
+        failure = "the simulator wrote no trajectory log"
+    if failure is not None:
+        tail = (out / "logs" / "simulator.log").read_text(errors="replace").splitlines()[-5:] \
+            if (out / "logs" / "simulator.log").exists() else []
+        sys.stderr.write(f"run_mission.sh: mission failed: {failure}\n" + "".join(f"  {t}\n" for t in tail))
+        return 1
+    with np.load(log_path) as data:
+        sim_log = {k: data[k] for k in data.files}
+    substituted = int(sim_log["control/dormant_substituted"].sum())
+    summary = {"controller": controller, "seed": int(scenario.seed), "gliders": scenario.formation.glider_count,
+               "steps": int(steps), "wall_s": wall, "out": str(out), "simulator_log": str(log_path),
+               "dormant_substitutions": substituted}
+    print(f"[run_mission] mission flown in {wall:.1f} s wall; dormant substitutions {substituted}; "
+          f"log {log_path}")
+    if recorder:
+        from glider_mission.bag.reader import bag_info
+
+        info = bag_info(bag_dir)
+        summary["bag"] = str(bag_dir)
+        summary["bag_messages"] = int(sum(t.message_count for t in info.topics))
+        summary["bag_topics"] = len(info.topics)
+        print(f"[run_mission] bag {bag_dir}: {summary['bag_messages']} messages on {summary['bag_topics']} topics"
+              + (f"; problems: {info.problems}" if info.problems else ""))
+    if args.compare_inprocess:
+        from glider_mission.engine import run_mission
+
+        ref = run_mission(scenario, steps=steps)
+        diff = max(float(np.max(np.abs(ref.arrays[c] - sim_log[c]))) for c in STATE_COLUMNS)
+        summary["max_abs_difference_vs_inprocess"] = diff
+        print(f"[run_mission] largest difference from the in-process engine over {', '.join(STATE_COLUMNS)}: "
+              f"{diff:.3g}")
+    if args.json:
+        print(json.dumps(summary, allow_nan=False))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

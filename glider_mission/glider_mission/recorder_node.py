@@ -1,0 +1,373 @@
+"""The bag recorder node ``recorder`` (ROS layer): every topic, as raw CDR bytes, into one rosbag2 bag.
+
+It discovers topics on a timer (graph queries), subscribes to each topic that has a
+publisher with a raw (bytes) subscription whose QoS every publisher can serve, and hands
+the bytes to bag.writer.BagWriter with log time = publish time = the simulated time of its
+``/clock`` (use_sim_time is always on). The publishers' offered QoS profiles go into the bag
+as rosbag2 writes them. SIGINT and SIGTERM close the bag (metadata.yaml written) and exit 0.
+See docs/bags.md.
+
+    ros2 run glider_mission recorder_node --ros-args -p output_dir:=runs/bags/b1 \
+        -p metadata_json:='{"scenario": "default", "seed": 3}'
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import signal
+import sys
+import time
+from dataclasses import dataclass
+
+import rclpy
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+
+from glider_mission.bag.schema import SchemaNotFoundError, message_definition, type_description_hash
+from glider_mission.bag.writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE, BagWriter, BagError, offered_qos_profiles_yaml
+
+NODE_NAME = "recorder"
+# Longest time spent, after SIGINT/SIGTERM, taking the messages DDS has already received.
+DRAIN_LIMIT_S = 3.0
+DRAIN_IDLE_S = 0.1
+METADATA_RECORD = "glider_mission"
+DEFAULT_EXCLUDE = ("/rosout", "/parameter_events")
+
+_HISTORY = {HistoryPolicy.SYSTEM_DEFAULT: "system_default", HistoryPolicy.KEEP_LAST: "keep_last",
+            HistoryPolicy.KEEP_ALL: "keep_all", HistoryPolicy.UNKNOWN: "unknown"}
+_RELIABILITY = {ReliabilityPolicy.SYSTEM_DEFAULT: "system_default", ReliabilityPolicy.RELIABLE: "reliable",
+                ReliabilityPolicy.BEST_EFFORT: "best_effort", ReliabilityPolicy.UNKNOWN: "unknown",
+                ReliabilityPolicy.BEST_AVAILABLE: "best_available"}
+_DURABILITY = {DurabilityPolicy.SYSTEM_DEFAULT: "system_default", DurabilityPolicy.TRANSIENT_LOCAL: "transient_local",
+               DurabilityPolicy.VOLATILE: "volatile", DurabilityPolicy.UNKNOWN: "unknown",
+               DurabilityPolicy.BEST_AVAILABLE: "best_available"}
+_LIVELINESS = {LivelinessPolicy.SYSTEM_DEFAULT: "system_default", LivelinessPolicy.AUTOMATIC: "automatic",
+               LivelinessPolicy.MANUAL_BY_TOPIC: "manual_by_topic", LivelinessPolicy.UNKNOWN: "unknown",
+               LivelinessPolicy.BEST_AVAILABLE: "best_available"}
+
+
+class RecorderConfigError(ValueError):
+    """A parameter value the recorder cannot work with."""
+
+
+@dataclass(frozen=True)
+class RecorderParams:
+    output_dir: str
+    topic_discovery_period_s: float
+    exclude_topics: tuple[str, ...]
+    metadata: dict[str, str]
+    chunk_size_bytes: int
+    compression: str
+    flush_period_s: float
+    wait_for_clock: bool
+
+
+def metadata_from_json(text: str) -> dict[str, str]:
+    """metadata_json (a JSON object) as the str -> str map MCAP metadata needs: strings stay,
+    anything else (numbers, nested objects such as the package versions) becomes compact JSON."""
+    if not text.strip():
+        return {}
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as err:
+        raise RecorderConfigError(f"metadata_json is not valid JSON: {err}") from None
+    if not isinstance(value, dict):
+        raise RecorderConfigError(f"metadata_json must be a JSON object, got {type(value).__name__}")
+    return {str(k): v if isinstance(v, str) else json.dumps(v, sort_keys=True, separators=(",", ":"))
+            for k, v in value.items()}
+
+
+def _duration_dict(duration) -> dict:
+    ns = int(duration.nanoseconds)
+    return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
+
+
+def qos_to_dict(qos: QoSProfile) -> dict:
+    """A publisher's offered QoS in rosbag2's version-9 form (history is 'unknown', depth 0, as the
+    graph reports it; infinite durations as {sec: 9223372036, nsec: 854775807})."""
+    return {
+        "history": _HISTORY.get(qos.history, "unknown"),
+        "depth": int(qos.depth),
+        "reliability": _RELIABILITY.get(qos.reliability, "unknown"),
+        "durability": _DURABILITY.get(qos.durability, "unknown"),
+        "deadline": _duration_dict(qos.deadline),
+        "lifespan": _duration_dict(qos.lifespan),
+        "liveliness": _LIVELINESS.get(qos.liveliness, "unknown"),
+        "liveliness_lease_duration": _duration_dict(qos.liveliness_lease_duration),
+        "avoid_ros_namespace_conventions": bool(qos.avoid_ros_namespace_conventions),
+    }
+
+
+def requested_qos(offered: list[QoSProfile]) -> QoSProfile:
+    """A subscription QoS every publisher serves (rosbag2's adapt_request_to_offers): reliable only
+    if all offer reliable, transient local only if all offer it. History keep-all: a burst larger
+    than any keep-last depth (the executor takes one sample per wait) would silently overwrite
+    samples in the reader; keep-all holds them (and back-pressures reliable writers) instead."""
+    reliable = bool(offered) and all(q.reliability == ReliabilityPolicy.RELIABLE for q in offered)
+    latched = bool(offered) and all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offered)
+    return QoSProfile(history=HistoryPolicy.KEEP_ALL,
+                      reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+
+
+def _serves(offer: QoSProfile, request: QoSProfile) -> bool:
+    if request.reliability == ReliabilityPolicy.RELIABLE and offer.reliability != ReliabilityPolicy.RELIABLE:
+        return False
+    if request.durability == DurabilityPolicy.TRANSIENT_LOCAL and offer.durability != DurabilityPolicy.TRANSIENT_LOCAL:
+        return False
+    return True
+
+
+def message_type_class(type_name: str):
+    """The Python class of 'pkg/msg/Type' (imports pkg.msg)."""
+    parts = type_name.split("/")
+    if len(parts) != 3 or parts[1] != "msg":
+        raise ValueError(f"{type_name}: only message types ('pkg/msg/Type') are recorded")
+    return getattr(importlib.import_module(f"{parts[0]}.msg"), parts[2])
+
+
+@dataclass
+class _Recorded:
+    type_name: str
+    qos: QoSProfile
+    subscription: object
+
+
+class RecorderNode(Node):
+    """Records every topic into one bag; close_bag() (or a signal, in main()) finishes it."""
+
+    def __init__(self, **kwargs):
+        overrides = list(kwargs.pop("parameter_overrides", []))
+        overrides = [p for p in overrides if p.name != "use_sim_time"]
+        # Log time is simulated time, always.
+        overrides.append(Parameter("use_sim_time", Parameter.Type.BOOL, True))
+        super().__init__(NODE_NAME, parameter_overrides=overrides, **kwargs)
+        self.params = self._read_params()
+        self._recorded: dict[str, _Recorded] = {}
+        self._skipped: dict[str, str] = {}
+        self._warned_mixed: set[str] = set()
+        self._closed = False
+        custom = dict(self.params.metadata)
+        self.writer = BagWriter(self.params.output_dir, chunk_size=self.params.chunk_size_bytes,
+                                compression=self.params.compression, custom_data=custom)
+        if self.params.metadata:
+            self.writer.add_metadata(METADATA_RECORD, self.params.metadata)
+        self.get_logger().info(f"recording into {self.writer.directory} ({self.writer.mcap_path.name})")
+        # Graph discovery and flushing are bookkeeping, not simulation: they run on the steady
+        # clock, so that they work before (and whether or not) /clock advances.
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._discovery_timer = self.create_timer(self.params.topic_discovery_period_s, self.discover, clock=steady)
+        self._flush_timer = (self.create_timer(self.params.flush_period_s, self._flush, clock=steady)
+                             if self.params.flush_period_s > 0 else None)
+        self.discover()
+
+    # -- parameters ------------------------------------------------------------------------
+
+    def _read_params(self) -> RecorderParams:
+        d = self.declare_parameter
+        output_dir = d("output_dir", "", ParameterDescriptor(
+            description="the bag directory to create (must not exist)", read_only=True)).value
+        period = d("topic_discovery_period_s", 0.5, ParameterDescriptor(
+            description="how often the graph is searched for new topics (s, steady clock)",
+            floating_point_range=[FloatingPointRange(from_value=0.01, to_value=60.0)])).value
+        exclude = d("exclude_topics", list(DEFAULT_EXCLUDE), ParameterDescriptor(
+            description="topics never recorded (absolute names)")).value
+        metadata_json = d("metadata_json", "", ParameterDescriptor(
+            description="JSON object (scenario, seed, git revision, versions) stored as MCAP metadata "
+                        f"'{METADATA_RECORD}' and in metadata.yaml custom_data", read_only=True)).value
+        chunk_size = d("chunk_size_bytes", DEFAULT_CHUNK_SIZE, ParameterDescriptor(
+            description="MCAP chunk size (bytes, uncompressed); each completed chunk is fsync'ed",
+            read_only=True, integer_range=[IntegerRange(from_value=1024, to_value=1 << 30)])).value
+        compression = d("compression", "zstd", ParameterDescriptor(
+            description="MCAP chunk compression: " + ", ".join(COMPRESSIONS), read_only=True)).value
+        flush_period = d("flush_period_s", 1.0, ParameterDescriptor(
+            description="close the open chunk this often (s, steady clock; 0 = only when full): "
+                        "bounds what a kill loses", floating_point_range=[
+                            FloatingPointRange(from_value=0.0, to_value=3600.0)])).value
+        wait_for_clock = d("wait_for_clock", True, ParameterDescriptor(
+            description="subscribe to topics other than /clock only once /clock has given a time, so that "
+                        "no message gets log time 0 (latched topics still arrive whole)", read_only=True)).value
+        if not output_dir:
+            raise RecorderConfigError("output_dir is not set (-p output_dir:=DIR; DIR must not exist)")
+        if compression not in COMPRESSIONS:
+            raise RecorderConfigError(f"compression {compression!r}: allowed {', '.join(COMPRESSIONS)}")
+        exclude = tuple(str(t) for t in exclude)
+        bad = [t for t in exclude if not t.startswith("/")]
+        if bad:
+            raise RecorderConfigError(f"exclude_topics must be absolute names, got {bad}")
+        return RecorderParams(output_dir=str(output_dir), topic_discovery_period_s=float(period),
+                              exclude_topics=exclude, metadata=metadata_from_json(metadata_json),
+                              chunk_size_bytes=int(chunk_size), compression=str(compression),
+                              flush_period_s=float(flush_period), wait_for_clock=bool(wait_for_clock))
+
+    # -- discovery -------------------------------------------------------------------------
+
+    def recorded_topics(self) -> dict[str, str]:
+        """Topic -> type of every topic subscribed so far."""
+        return {name: r.type_name for name, r in sorted(self._recorded.items())}
+
+    def subscription_qos(self, topic: str) -> QoSProfile | None:
+        """The QoS the recorder subscribed to ``topic`` with (None if not recorded)."""
+        entry = self._recorded.get(topic)
+        return entry.qos if entry else None
+
+    def discover(self) -> None:
+        """Subscribe to every new topic that has publishers; re-subscribe where a new publisher
+        could not be served by the current QoS."""
+        if self._closed:
+            return
+        clock_started = self.get_clock().now().nanoseconds > 0
+        for name, types in self.get_topic_names_and_types():
+            if name in self.params.exclude_topics or name in self._skipped:
+                continue
+            if self.params.wait_for_clock and not clock_started and name != "/clock":
+                continue
+            if len(types) != 1:
+                self._skip(name, f"it has {len(types)} types {types}")
+                continue
+            publishers = self.get_publishers_info_by_topic(name)
+            if not publishers:
+                continue
+            offered = [p.qos_profile for p in publishers]
+            existing = self._recorded.get(name)
+            if existing is None:
+                self._subscribe(name, types[0], publishers)
+            elif not all(_serves(q, existing.qos) for q in offered):
+                self._resubscribe(name, existing, offered)
+
+    def _skip(self, name: str, why: str) -> None:
+        self._skipped[name] = why
+        self.get_logger().warning(f"not recording {name}: {why}")
+
+    def _subscribe(self, name: str, type_name: str, publishers) -> None:
+        try:
+            msg_class = message_type_class(type_name)
+            definition = message_definition(type_name)
+        except (ValueError, ImportError, AttributeError, SchemaNotFoundError) as err:
+            self._skip(name, str(err))
+            return
+        ordered = sorted(publishers, key=lambda p: (p.node_namespace, p.node_name, str(p.endpoint_gid)))
+        offered = [p.qos_profile for p in ordered]
+        type_hash = type_description_hash(type_name) or str(ordered[0].topic_type_hash)
+        self.writer.add_topic(name, type_name, definition, offered_qos_profiles_yaml([qos_to_dict(q) for q in offered]),
+                              type_description_hash=type_hash)
+        qos = requested_qos(offered)
+        self._warn_if_mixed(name, offered)
+        self._recorded[name] = _Recorded(type_name, qos, self._create(name, msg_class, qos))
+        self.get_logger().info(f"recording {name} [{type_name}] {qos.reliability.name.lower()}, "
+                               f"{qos.durability.name.lower()}")
+
+    def _create(self, name: str, msg_class, qos: QoSProfile):
+        events = SubscriptionEventCallbacks(incompatible_qos=lambda event, n=name: self._incompatible(n, event))
+        return self.create_subscription(msg_class, name, lambda data, n=name: self._on_message(n, data), qos,
+                                        raw=True, event_callbacks=events)
+
+    def _resubscribe(self, name: str, existing: _Recorded, offered: list[QoSProfile]) -> None:
+        qos = requested_qos(offered)
+        self._warn_if_mixed(name, offered)
+        self.get_logger().warning(
+            f"{name}: a new publisher cannot serve {existing.qos.reliability.name.lower()}/"
+            f"{existing.qos.durability.name.lower()}; re-subscribing {qos.reliability.name.lower()}/"
+            f"{qos.durability.name.lower()} (messages in flight may be recorded twice)")
+        old = existing.subscription
+        existing.subscription = self._create(name, message_type_class(existing.type_name), qos)
+        existing.qos = qos
+        self.destroy_subscription(old)
+
+    def _warn_if_mixed(self, name: str, offered: list[QoSProfile]) -> None:
+        kinds = {(q.reliability, q.durability) for q in offered}
+        if len(kinds) > 1 and name not in self._warned_mixed:
+            self._warned_mixed.add(name)
+            self.get_logger().warning(f"{name}: publishers offer mixed QoS {sorted(str(k) for k in kinds)}; "
+                                      "recording with what all of them serve (best effort / volatile)")
+
+    def _incompatible(self, name: str, event) -> None:
+        self.get_logger().warning(f"{name}: incompatible QoS with a publisher ({event.last_policy_kind}); "
+                                  "re-checking the graph")
+        self.discover()
+
+    # -- recording -------------------------------------------------------------------------
+
+    def _on_message(self, name: str, data: bytes) -> None:
+        if self._closed:
+            return
+        now_ns = self.get_clock().now().nanoseconds
+        self.writer.write(name, now_ns, now_ns, data)
+
+    def _flush(self) -> None:
+        if not self._closed:
+            self.writer.flush()
+
+    def close_bag(self):
+        """Stop recording and finish the bag (MCAP summary, metadata.yaml). Idempotent."""
+        if self._closed:
+            return self.writer.close()
+        self._closed = True
+        summary = self.writer.close()
+        counts = ", ".join(f"{t} {n}" for t, n in summary.topic_message_counts.items()) or "no topics"
+        text = f"bag closed: {summary.message_count} messages ({counts}) in {summary.directory}"
+        if self.context.ok():
+            self.get_logger().info(text)
+        else:  # after a signal the context is shut down and /rosout is gone
+            sys.stderr.write(f"[recorder] {text}\n")
+        return summary
+
+
+def drain(executor, node: RecorderNode, limit_s: float = DRAIN_LIMIT_S, stop=lambda: False) -> None:
+    """Take what DDS has received already: spin until no message was recorded for DRAIN_IDLE_S,
+    at most limit_s."""
+    start = time.monotonic()
+    idle_since = start
+    last = sum(node.writer.message_counts().values())
+    while not stop():
+        executor.spin_once(timeout_sec=0.01)
+        now = time.monotonic()
+        count = sum(node.writer.message_counts().values())
+        if count != last:
+            last, idle_since = count, now
+        elif now - idle_since >= DRAIN_IDLE_S or now - start >= limit_s:
+            return
+
+
+def main(args: list[str] | None = None) -> int:
+    # Own signal handling: on SIGINT/SIGTERM the loop below stops, the messages DDS already
+    # holds are taken (at most DRAIN_LIMIT_S), then the bag is closed and the process exits 0.
+    # A second signal skips the draining.
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    signals: list[int] = []
+    previous = {sig: signal.signal(sig, lambda number, frame: signals.append(number))
+                for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        node = RecorderNode()
+    except (RecorderConfigError, ParameterException, BagError, OSError) as err:
+        sys.stderr.write(f"recorder_node: {err}\n")
+        rclpy.try_shutdown()
+        return 2
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        while not signals and rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+        drain(executor, node, stop=lambda: len(signals) > 1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.close_bag()
+        executor.shutdown(timeout_sec=1.0)
+        node.destroy_node()
+        rclpy.try_shutdown()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

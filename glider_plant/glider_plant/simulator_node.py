@@ -1,0 +1,299 @@
+"""The shared simulator node: owns /clock and the true fleet, steps it in lockstep.
+
+Per step k (docs/ros.md): publish /clock = t_k, every glider's ground truth
+(``/glider_<id>/state``) and navigation fix (``/glider_<id>/navigation_fix``), then
+``/simulation/step``; wait until every glider's command tagged with step k has arrived
+and the comms channel has acknowledged step k, or until the wall-clock deadline
+(``command_deadline_s``), then apply the commands (the dormant command for a glider
+whose command did not come, counted) and advance. Step 0 is not issued before every
+expected peer is matched in both directions; after ``startup_timeout_s`` the node names
+who is missing and exits 1. At the end it writes its trajectory log
+(``<output_dir>/simulator_log.npz``) and exits 0.
+
+The deadline is the only wall-clock quantity; everything the nodes compute depends on
+the step index alone.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import pathlib
+import sys
+from dataclasses import dataclass
+
+import rclpy
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock as ClockMsg
+
+from glider_msgs.msg import ControlCommand, GliderState, LockstepSignal, NavigationFix
+from glider_plant.simulator import FleetSimulator, OfferedCommand
+from ocean_env.ros import qos, topics
+from ocean_env.ros.sim_time import stamp_of
+from ocean_env.scenario import ScenarioError, load_scenario
+from ocean_env.silent_zones import in_any_zone
+
+RESEND_INTERVAL_S = 1.0  # wall-clock time after which an unanswered step's messages are sent again
+
+
+@dataclass(frozen=True)
+class SimulatorParameters:
+    """Read once at start.
+
+    Attributes
+    ----------
+    scenario_path : str
+    output_dir : str
+        Where the trajectory log goes.
+    steps : int
+        Steps to fly; -1: the whole mission.
+    command_deadline_s : float
+        Wall-clock time a step waits for commands and the comms channel (s).
+    startup_timeout_s : float
+        Wall-clock time to wait for every peer before step 0 (s).
+    expect_leader : bool
+        Whether a leader-election node takes part (its acknowledgement is then awaited
+        by the comms channel, not by the simulator; the simulator only checks that it
+        is there).
+    frame_id : str
+    """
+
+    scenario_path: str
+    output_dir: str
+    steps: int
+    command_deadline_s: float
+    startup_timeout_s: float
+    expect_leader: bool
+    frame_id: str
+    expect_recorder: bool = False
+
+
+def _read_only(description: str, **ranges) -> ParameterDescriptor:
+    d = ParameterDescriptor(description=description, read_only=True)
+    if "integer" in ranges:
+        lo, hi = ranges["integer"]
+        d.integer_range = [IntegerRange(from_value=lo, to_value=hi, step=1)]
+    if "floating" in ranges:
+        lo, hi = ranges["floating"]
+        d.floating_point_range = [FloatingPointRange(from_value=lo, to_value=hi, step=0.0)]
+    return d
+
+
+class SimulatorNode(Node):
+    """See the module docstring."""
+
+    def __init__(self) -> None:
+        super().__init__("simulator")
+        self.declare_parameter("scenario_path", "", _read_only("scenario YAML as run"))
+        self.declare_parameter("output_dir", ".", _read_only("directory of the trajectory log"))
+        self.declare_parameter("steps", -1, _read_only("steps to fly; -1: the whole mission",
+                                                        integer=(-1, 10_000_000)))
+        self.declare_parameter("command_deadline_s", 30.0, _read_only(
+            "wall-clock time a step waits for commands and the comms channel (s)", floating=(0.01, 3600.0)))
+        self.declare_parameter("startup_timeout_s", 60.0, _read_only(
+            "wall-clock time to wait for every peer before step 0 (s)", floating=(0.1, 3600.0)))
+        self.declare_parameter("expect_leader", True, _read_only("a leader-election node takes part"))
+        self.declare_parameter("frame_id", "mission", _read_only("mission frame name stamped on messages"))
+        self.declare_parameter("expect_recorder", False, _read_only(
+            "a recorder takes part: step 0 waits until it subscribes to /clock"))
+        g = self.get_parameter
+        self.params = SimulatorParameters(
+            scenario_path=str(g("scenario_path").value), output_dir=str(g("output_dir").value),
+            steps=int(g("steps").value), command_deadline_s=float(g("command_deadline_s").value),
+            startup_timeout_s=float(g("startup_timeout_s").value), expect_leader=bool(g("expect_leader").value),
+            frame_id=str(g("frame_id").value), expect_recorder=bool(g("expect_recorder").value))
+        scenario = load_scenario(self.params.scenario_path)
+        steps = None if self.params.steps < 0 else self.params.steps
+        self.sim = FleetSimulator(scenario, steps)
+        self.zones = tuple(scenario.silent_zones())
+        n = self.sim.n
+        self.incarnation = int.from_bytes(os.urandom(6), "big")
+        self.clock_pub = self.create_publisher(ClockMsg, topics.CLOCK, qos.CLOCK)
+        self.step_pub = self.create_publisher(LockstepSignal, topics.STEP, qos.CONTROL)
+        self.state_pubs = [self.create_publisher(GliderState, topics.glider_topic(i, topics.STATE), qos.TRUTH)
+                           for i in range(n)]
+        self.fix_pubs = [self.create_publisher(NavigationFix, topics.glider_topic(i, topics.NAVIGATION_FIX),
+                                               qos.CONTROL) for i in range(n)]
+        self.command_subs = [self.create_subscription(ControlCommand, topics.glider_topic(i, topics.CONTROL_COMMAND),
+                                                      self._on_command, qos.CONTROL) for i in range(n)]
+        self.ack_sub = self.create_subscription(LockstepSignal, topics.ACK, self._on_ack, qos.CONTROL)
+        self._comms_acked = -1
+        self._started = False
+        self.done = False
+        self.exit_code = 0
+        self.deadline_misses = 0
+        self._wall = Clock(clock_type=ClockType.STEADY_TIME)
+        self._t0 = self._wall.now()
+        self._step_started = None
+        self._last_publish = None
+        # Wall-clock timer: the start-up check and the step deadline (not node logic).
+        self._timer = self.create_timer(0.02, self._on_timer, clock=self._wall)
+
+    # ---------------------------------------------------------------- start-up
+    def _missing_peers(self) -> list[str]:
+        missing = []
+        for i, pub in enumerate(self.fix_pubs):
+            if pub.get_subscription_count() < 1:
+                missing.append(f"controller of glider {i + 1} (no subscriber on {pub.topic_name})")
+        for i, pub in enumerate(self.state_pubs):
+            if pub.get_subscription_count() < 1:
+                missing.append(f"comms channel (no subscriber on {pub.topic_name})")
+                break
+        for i, sub in enumerate(self.command_subs):
+            if self.count_publishers(sub.topic_name) < 1:
+                missing.append(f"controller of glider {i + 1} (no publisher on {sub.topic_name})")
+        ack_publishers = self.count_publishers(topics.ACK)
+        if ack_publishers < (2 if self.params.expect_leader else 1):
+            missing.append(f"comms channel or leader evaluator ({ack_publishers} publisher(s) on {topics.ACK})")
+        if self.params.expect_leader and self.step_pub.get_subscription_count() < 1:
+            missing.append(f"leader evaluator (no subscriber on {topics.STEP})")
+        if self.params.expect_recorder and self.clock_pub.get_subscription_count() < 1:
+            missing.append(f"recorder (no subscriber on {topics.CLOCK})")
+        return missing
+
+    def _on_timer(self) -> None:
+        if self.done:
+            return
+        now = self._wall.now()
+        if not self._started:
+            missing = self._missing_peers()
+            if not missing:
+                self._started = True
+                self.get_logger().info(f"every peer matched: step 0 of {self.sim.steps}")
+                self._publish_step()
+            elif (now - self._t0).nanoseconds * 1e-9 > self.params.startup_timeout_s:
+                self.get_logger().error("start-up timeout: missing " + "; ".join(missing))
+                self.exit_code = 1
+                self.done = True
+            return
+        if self._step_started is not None and self._last_publish is not None and \
+                (now - self._last_publish).nanoseconds * 1e-9 > RESEND_INTERVAL_S:
+            # Discovery is not symmetric: a reader may match a little after the writer saw it,
+            # and a volatile message sent in between is lost to it. Re-sending the step's
+            # messages is harmless (every receiver keys on the step index and ignores what it
+            # has already used) and closes that gap.
+            self._publish_step(resend=True)
+        if self._step_started is not None and \
+                (now - self._step_started).nanoseconds * 1e-9 > self.params.command_deadline_s:
+            missing = self.sim.missing()
+            self.deadline_misses += 1
+            self.get_logger().warning(f"step {self.sim.step_index}: deadline passed; dormant command for "
+                                      f"{[i + 1 for i in missing]}; comms acknowledged: "
+                                      f"{self._comms_acked >= self.sim.step_index}")
+            self._advance()
+
+    # ---------------------------------------------------------------- lockstep
+    def _publish_step(self, resend: bool = False) -> None:
+        k = self.sim.step_index
+        t = self.sim.time_s(k)
+        stamp = stamp_of(t)
+        self.clock_pub.publish(ClockMsg(clock=stamp))
+        st = self.sim.state
+        fixes = self.sim.fixes()
+        battery = self.sim.battery_fraction()
+        inside = in_any_zone(self.zones, st.x_m, st.y_m) if self.zones else [False] * self.sim.n
+        for i in range(self.sim.n):
+            gs = GliderState()
+            gs.header.stamp, gs.header.frame_id = stamp, self.params.frame_id
+            gs.glider_id, gs.step_index = i + 1, k
+            gs.x_m, gs.y_m, gs.depth_m = float(st.x_m[i]), float(st.y_m[i]), float(st.depth_m[i])
+            gs.heading_rad, gs.speed_through_water_mps = float(st.heading_rad[i]), float(st.speed_mps[i])
+            ve = st.speed_mps[i] * math.cos(st.heading_rad[i]) + st.current_mps[i, 0]
+            vn = st.speed_mps[i] * math.sin(st.heading_rad[i]) + st.current_mps[i, 1]
+            gs.course_over_ground_rad, gs.speed_over_ground_mps = math.atan2(vn, ve), math.hypot(ve, vn)
+            gs.pitch_rad = float(st.pitch_rad[i]) * float(st.phase[i])
+            gs.net_buoyancy_ml = float(st.engine_ml[i])
+            gs.energy_used_j, gs.battery_fraction = float(st.energy_j[i]), float(battery[i])
+            gs.in_silent_zone = bool(inside[i])
+            gs.current_mps.x, gs.current_mps.y, gs.current_mps.z = (float(v) for v in st.current_mps[i])
+            self.state_pubs[i].publish(gs)
+            fx = NavigationFix()
+            fx.header.stamp, fx.header.frame_id = stamp, self.params.frame_id
+            fx.glider_id, fx.step_index = i + 1, k
+            fx.position_source = int(fixes.position_source[i])
+            fx.x_m, fx.y_m, fx.position_std_m = float(fixes.x_m[i]), float(fixes.y_m[i]), float(fixes.position_std_m[i])
+            fx.depth_m, fx.heading_rad = float(fixes.depth_m[i]), float(fixes.heading_rad[i])
+            fx.speed_through_water_mps = float(fixes.speed_mps[i])
+            # Signed as the message documents (nose up, buoyancy up positive); the controllers take
+            # the magnitudes (the paper's inputs): |pitch * phase| is the magnitude exactly.
+            phase = float(st.phase[i])
+            fx.pitch_rad = float(fixes.pitch_rad[i]) * phase
+            fx.net_buoyancy_ml = float(fixes.trim_ml[i]) * phase
+            fx.energy_used_j, fx.battery_fraction = float(fixes.energy_used_j[i]), float(fixes.battery_fraction[i])
+            fx.in_silent_zone = bool(inside[i])
+            self.fix_pubs[i].publish(fx)
+        sig = LockstepSignal(step_index=k, source=LockstepSignal.SOURCE_SIMULATOR, incarnation=self.incarnation,
+                             latest_evaluation_index=-1)
+        sig.header.stamp, sig.header.frame_id = stamp, self.params.frame_id
+        self.step_pub.publish(sig)
+        self._last_publish = self._wall.now()
+        if not resend:
+            self._step_started = self._last_publish
+
+    def _on_command(self, msg: ControlCommand) -> None:
+        if not self._started or self.done:
+            return
+        self.sim.offer(OfferedCommand(glider_index=int(msg.glider_id) - 1, step_index=int(msg.step_index),
+                                      incarnation=int(msg.incarnation), pitch_cmd_rad=float(msg.pitch_cmd_rad),
+                                      buoyancy_cmd_ml=float(msg.buoyancy_cmd_ml),
+                                      heading_cmd_rad=float(msg.heading_cmd_rad),
+                                      active=int(msg.mode) != ControlCommand.MODE_DORMANT))
+        self._maybe_advance()
+
+    def _on_ack(self, msg: LockstepSignal) -> None:
+        if msg.source == LockstepSignal.SOURCE_COMMS:
+            self._comms_acked = max(self._comms_acked, int(msg.step_index))
+            self._maybe_advance()
+
+    def _maybe_advance(self) -> None:
+        if self._started and not self.done and not self.sim.missing() and self._comms_acked >= self.sim.step_index:
+            self._advance()
+
+    def _advance(self) -> None:
+        self.sim.advance()
+        if self.sim.finished:
+            self._finish()
+        else:
+            self._publish_step()
+
+    def _finish(self) -> None:
+        out = pathlib.Path(self.params.output_dir)
+        path = self.sim.log.save(out / "simulator_log.npz")
+        rejected = {v.name: c for v, c in self.sim.rejected.items() if c}
+        self.get_logger().info(f"mission done: {self.sim.steps} steps; log {path}; deadline misses "
+                               f"{self.deadline_misses}; dormant substitutions "
+                               f"{self.sim.dormant_substitutions.tolist()}; rejected commands {rejected}")
+        self._step_started = None
+        self.done = True
+
+
+def main(argv: list[str] | None = None) -> int:
+    rclpy.init(args=argv)
+    node = None
+    try:
+        node = SimulatorNode()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while rclpy.ok() and not node.done:
+            executor.spin_once(timeout_sec=0.1)
+        # Let the last messages go out before the participant disappears.
+        for _ in range(5):
+            executor.spin_once(timeout_sec=0.02)
+        return node.exit_code
+    except (ScenarioError, ValueError) as err:
+        sys.stderr.write(f"simulator_node: {err}\n")
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        return 130
+    finally:
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+
+
+if __name__ == "__main__":
+    sys.exit(main())

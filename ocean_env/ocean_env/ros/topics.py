@@ -1,0 +1,31 @@
+"""Topic names. Per-glider topics are relative (the glider's identity is its namespace,
+``/glider_<id>``, id = index + 1); fleet-wide topics are absolute and documented here
+and in docs/ros.md."""
+
+from __future__ import annotations
+
+# Relative, inside /glider_<id>.
+NAVIGATION_FIX = "navigation_fix"            # glider_msgs/NavigationFix, simulator -> controller
+STATE = "state"                              # glider_msgs/GliderState, ground truth (bag, comms channel)
+CONTROL_COMMAND = "control_command"          # glider_msgs/ControlCommand, controller -> simulator
+PREDICTED_TRAJECTORY = "predicted_trajectory"  # glider_msgs/PredictedTrajectory, controller -> comms channel
+REPORT = "report"                            # glider_msgs/GliderReport, controller -> comms channel
+INBOX = "inbox"                              # glider_msgs/InboxBatch, comms channel -> controller
+
+# Absolute, fleet-wide.
+CLOCK = "/clock"                             # rosgraph_msgs/Clock, the simulator's time
+STEP = "/simulation/step"                    # glider_msgs/LockstepSignal, simulator: step k begins
+ACK = "/simulation/ack"                      # glider_msgs/LockstepSignal, leader and comms: step k done
+LEADER_ANNOUNCEMENT = "/leader/announcement"  # glider_msgs/LeaderAnnouncement, latched
+EVALUATOR_INBOX = "/leader/evaluator_inbox"  # glider_msgs/EvaluatorInbox, comms channel -> leader evaluator
+COMMS_EVENTS = "/comms/events"               # glider_msgs/CommsEvent, every message's fate
+
+
+def glider_namespace(glider_index: int) -> str:
+    """'/glider_<index + 1>' for a 0-based glider index."""
+    return f"/glider_{int(glider_index) + 1}"
+
+
+def glider_topic(glider_index: int, relative: str) -> str:
+    """The absolute name of a per-glider topic."""
+    return f"{glider_namespace(glider_index)}/{relative}"
