@@ -116,30 +116,43 @@ class ControllerNode(Node):
         self._fixes: dict[int, NavigationFix] = {}
         self._inboxes: dict[int, InboxBatch] = {}
         self._next_step = 0
-        self.command_pub = self.create_publisher(ControlCommand, topics.CONTROL_COMMAND, qos.CONTROL)
-        self.trajectory_pub = self.create_publisher(PredictedTrajectory, topics.PREDICTED_TRAJECTORY, qos.CONTROL)
-        self.report_pub = self.create_publisher(GliderReport, topics.REPORT, qos.CONTROL)
+        self._first_step = 0
+        self.command_pub = self.create_publisher(ControlCommand, topics.CONTROL_COMMAND, qos.CONTROL_LIVELY)
+        self.trajectory_pub = self.create_publisher(PredictedTrajectory, topics.PREDICTED_TRAJECTORY,
+                                                    qos.CONTROL_LIVELY)
+        self.report_pub = self.create_publisher(GliderReport, topics.REPORT, qos.CONTROL_LIVELY)
+        self._synced = False
         self.create_subscription(NavigationFix, topics.NAVIGATION_FIX, self._on_fix, qos.CONTROL)
         self.create_subscription(InboxBatch, topics.INBOX, self._on_inbox, qos.CONTROL)
 
     # Callbacks store, then step.
     def _on_fix(self, msg: NavigationFix) -> None:
-        if int(msg.step_index) >= self._next_step:
+        if not self._synced or int(msg.step_index) >= self._next_step:
             self._fixes[int(msg.step_index)] = msg
         self._try_step()
 
     def _on_inbox(self, msg: InboxBatch) -> None:
-        if int(msg.step_index) + 1 >= self._next_step:
+        if not self._synced or int(msg.step_index) + 1 >= self._next_step:
             self._inboxes[int(msg.step_index)] = msg
         self._try_step()
 
     def _try_step(self) -> None:
+        if not self._synced:
+            if not self._fixes:
+                return
+            # The first fix this incarnation sees sets where it starts: step 0 at a normal start;
+            # after a restart mid-mission the oldest fix the transient-local history replays, from
+            # which it catches up (its commands for past steps are rejected by the simulator as
+            # stale, and counted). The first step needs no inbox: nothing was delivered to it yet.
+            self._next_step = min(self._fixes)
+            self._first_step = self._next_step
+            self._synced = True
         while True:
             k = self._next_step
             fix = self._fixes.get(k)
-            if fix is None or (k > 0 and (k - 1) not in self._inboxes):
+            if fix is None or (k > self._first_step and (k - 1) not in self._inboxes):
                 return
-            if k > 0:
+            if k > self._first_step:
                 batch = self._inboxes.pop(k - 1)
                 for traj in batch.trajectories:
                     self.agent.receive_trajectory(shared_trajectory(traj))

@@ -13,6 +13,7 @@ blackouts are thus dropped topics, each one recorded.
 
 from __future__ import annotations
 
+import functools
 import os
 import sys
 from dataclasses import dataclass
@@ -20,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
@@ -82,12 +84,15 @@ class CommsNode(Node):
         self.evaluator_pub = self.create_publisher(EvaluatorInbox, topics.EVALUATOR_INBOX, qos.CONTROL)
         self.events_pub = self.create_publisher(CommsEvent, topics.COMMS_EVENTS, qos.EVENTS)
         self.ack_pub = self.create_publisher(LockstepSignal, topics.ACK, qos.CONTROL)
+        self._alive = np.ones(n, dtype=bool)
         for i in range(n):
             self.create_subscription(GliderState, topics.glider_topic(i, topics.STATE), self._on_state, qos.TRUTH)
-            self.create_subscription(PredictedTrajectory, topics.glider_topic(i, topics.PREDICTED_TRAJECTORY),
-                                     self._on_trajectory, qos.CONTROL)
+            self.create_subscription(
+                PredictedTrajectory, topics.glider_topic(i, topics.PREDICTED_TRAJECTORY), self._on_trajectory,
+                qos.CONTROL_LIVELY,
+                event_callbacks=SubscriptionEventCallbacks(liveliness=functools.partial(self._on_liveliness, i)))
             self.create_subscription(GliderReport, topics.glider_topic(i, topics.REPORT), self._on_report,
-                                     qos.CONTROL)
+                                     qos.CONTROL_LIVELY)
         self.create_subscription(LeaderAnnouncement, topics.LEADER_ANNOUNCEMENT, self._on_announcement, qos.LATCHED)
         self.create_subscription(LockstepSignal, topics.ACK, self._on_ack, qos.CONTROL)
         from rclpy.clock import Clock, ClockType
@@ -150,13 +155,29 @@ class CommsNode(Node):
                 slot.leader_ack = msg
             self._try_route()
 
+    def _on_liveliness(self, i: int, status) -> None:
+        # Transitions only (see the simulator node): alive -> not alive with none left, or a new alive writer.
+        if int(status.not_alive_count_change) > 0 and int(status.alive_count) == 0:
+            alive = False
+        elif int(status.alive_count_change) > 0 and int(status.alive_count) > 0:
+            alive = True
+        else:
+            return
+        if alive != bool(self._alive[i]):
+            self._alive[i] = alive
+            self.get_logger().info(f"controller of glider {i + 1} {'alive' if alive else 'not alive'}: "
+                                   f"{'its messages are relayed again' if alive else 'dropped as NODE_DOWN'}")
+            self._try_route()
+
     def _ready(self, slot: _Step) -> bool:
-        if not slot.have_state.all() or any(t is None for t in slot.trajectories):
+        # A controller that is not alive is not waited for: its messages are NODE_DOWN drops.
+        alive = self._alive
+        if not slot.have_state.all() or any(t is None for t, a in zip(slot.trajectories, alive) if a):
             return False
         if slot.leader_ack is None:
             return False
         if self.rotation:
-            if any(r is None for r in slot.reports):
+            if any(r is None for r, a in zip(slot.reports, alive) if a):
                 return False
             latest = int(slot.leader_ack.latest_evaluation_index)
             if latest >= 0 and latest not in self._announcements:
@@ -173,7 +194,9 @@ class CommsNode(Node):
     def _route(self, k: int, slot: _Step) -> None:
         n = self.n
         stamp = stamp_of(self.start_time_s + k * self.dt_s)
-        routing = self.router.route(k, slot.positions)
+        # A glider counts as up for this step when it is alive and its prediction arrived.
+        up = np.array([bool(a) and t is not None for a, t in zip(self._alive, slot.trajectories)])
+        routing = self.router.route(k, slot.positions, None if up.all() else up)
         traj = routing.trajectories
         latest = int(slot.leader_ack.latest_evaluation_index)
         announcement = self._announcements.get(latest) if latest >= 0 else None
@@ -187,7 +210,8 @@ class CommsNode(Node):
             self.inbox_pubs[j].publish(batch)
         inbox = EvaluatorInbox(step_index=k, glider_count=n)
         inbox.header.stamp, inbox.header.frame_id = stamp, self.params.frame_id
-        inbox.reports = [slot.reports[i] for i in np.flatnonzero(routing.report_delivered(n)).tolist()]
+        inbox.reports = [slot.reports[i] for i in np.flatnonzero(routing.report_delivered(n)).tolist()
+                         if slot.reports[i] is not None]
         inbox.trajectory_attempted = [bool(v) for v in traj.attempted.ravel()]
         inbox.trajectory_delivered = [bool(v) for v in traj.delivered.ravel()]
         self.evaluator_pub.publish(inbox)

@@ -70,6 +70,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--controller", choices=CONTROLLER_CHOICES, default=None,
                    help="controller of every glider (default: the scenario's)")
     p.add_argument("--seed", type=_int_at_least("--seed", 0), default=None, help="seed (default: the scenario's)")
+    p.add_argument("--gliders", type=_int_at_least("--gliders", 1), default=None,
+                   help="number of gliders (default: the scenario's formation.glider_count)")
     p.add_argument("--steps", type=_int_at_least("--steps", 1), default=None,
                    help="fly only the first N steps (default: the whole mission)")
     p.add_argument("--out", default=None, metavar="DIR",
@@ -147,6 +149,35 @@ def _stop(procs: dict, grace_s: float = 5.0) -> dict:
     return {name: p.returncode for name, p in procs.items()}
 
 
+def _read_json(path: pathlib.Path):
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+
+
+class _Progress:
+    """A progress bar on stderr from the simulator's progress file: simulated hours and real-time factor."""
+
+    def __init__(self, path: pathlib.Path, steps: int) -> None:
+        self.path, self.steps, self._last = path, steps, None
+
+    def update(self, final: bool = False) -> None:
+        data = _read_json(self.path)
+        if data is None or data == self._last:
+            return
+        self._last = data
+        done = int(data.get("step", 0))
+        filled = int(30 * done / max(1, self.steps))
+        rtf = data.get("real_time_factor")
+        sys.stderr.write(f"\r[run_mission] [{'#' * filled}{'.' * (30 - filled)}] {done}/{self.steps} steps, "
+                         f"{data.get('sim_h', 0.0):.2f} h simulated, real-time factor "
+                         f"{'-' if rtf is None else f'{rtf:.0f}'}")
+        if final or done >= self.steps:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     try:
@@ -159,6 +190,14 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         scenario = scenario_for_run(_resolve_scenario(args.scenario), args.controller, args.seed)
+        if args.gliders is not None:
+            from ocean_env.scenario import scenario_from_mapping
+
+            mapping = scenario.to_mapping()
+            mapping["formation"]["glider_count"] = int(args.gliders)
+            if mapping["formation"]["leader_index"] >= args.gliders:
+                mapping["formation"]["leader_index"] = 0
+            scenario = scenario_from_mapping(mapping)
     except (ScenarioError, ValueError) as err:
         sys.stderr.write(f"run_mission.sh: scenario error: {err}\n")
         return 2
@@ -183,8 +222,9 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     (out / "logs").mkdir(parents=True, exist_ok=True)
     log_path = out / "simulator_log.npz"
-    if log_path.exists():
-        log_path.unlink()
+    for stale in (log_path, out / "progress.json"):
+        if stale.exists():
+            stale.unlink()
     scenario_path = out / "scenario.yaml"
     scenario_path.write_text(dump_scenario(scenario), encoding="utf-8")
     steps = args.steps if args.steps is not None else scenario.mission.step_count()
@@ -195,6 +235,7 @@ def main(argv: list[str] | None = None) -> int:
     recorder: dict[str, subprocess.Popen] = {}
     start = time.monotonic()
     failure = None
+    failure_after = None  # a controller lost mid-run: reported, but the mission goes on
     try:
         if not args.no_bag:
             params = out / "recorder_params.yaml"
@@ -208,15 +249,29 @@ def main(argv: list[str] | None = None) -> int:
             log = open(out / "logs" / f"{name}.log", "wb")
             procs[name] = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
             log.close()
+        (out / "pids.json").write_text(json.dumps({n: p.pid for n, p in {**recorder, **procs}.items()}),
+                                       encoding="utf-8")
         sim = procs["simulator"]
+        bar = _Progress(out / "progress.json", steps)
+        lost: set[str] = set()
         while sim.poll() is None:
-            dead = [n for n, p in procs.items() if n != "simulator" and p.poll() is not None]
-            if dead:
-                failure = f"node(s) {', '.join(dead)} exited during the mission (see {out / 'logs'})"
+            bar.update()
+            for name, p in procs.items():
+                if name != "simulator" and name not in lost and p.poll() is not None:
+                    lost.add(name)
+                    sys.stderr.write(f"\n[run_mission] {name} exited (status {p.returncode}) during the mission\n")
+            if lost - {n for n in lost if n.startswith("controller")}:
+                # Without the comms channel or the leader evaluator the lockstep cannot go on.
+                failure = f"node(s) {', '.join(sorted(lost))} exited during the mission (see {out / 'logs'})"
                 break
             time.sleep(0.2)
+        if failure is None and lost:
+            # A controller lost mid-run does not stop the mission (its glider gets the dormant
+            # command; a restarted one rejoins); the run still reports the failure.
+            failure_after = f"controller process(es) {', '.join(sorted(lost))} died during the mission"
+        bar.update(final=True)
     except KeyboardInterrupt:
-        failure = "interrupted"
+        failure = "interrupted (Ctrl-C): every node stopped"
     finally:
         codes = _stop(procs)
         # The recorder last: it takes what DDS still holds, then closes the bag (metadata.yaml).
@@ -224,6 +279,7 @@ def main(argv: list[str] | None = None) -> int:
     wall = time.monotonic() - start
     if failure is None and recorder and codes.get("recorder") != 0:
         failure = f"the recorder exited with status {codes.get('recorder')} (see {out / 'logs' / 'recorder.log'})"
+    late_failure = failure_after if failure is None else None
     if failure is None and codes.get("simulator") != 0:
         failure = f"the simulator exited with status {codes.get('simulator')} (see {out / 'logs' / 'simulator.log'})"
     if failure is None and not log_path.exists():
@@ -236,11 +292,23 @@ def main(argv: list[str] | None = None) -> int:
     with np.load(log_path) as data:
         sim_log = {k: data[k] for k in data.files}
     substituted = int(sim_log["control/dormant_substituted"].sum())
-    summary = {"controller": controller, "seed": int(scenario.seed), "gliders": scenario.formation.glider_count,
-               "steps": int(steps), "wall_s": wall, "out": str(out), "simulator_log": str(log_path),
-               "dormant_substitutions": substituted}
-    print(f"[run_mission] mission flown in {wall:.1f} s wall; dormant substitutions {substituted}; "
-          f"log {log_path}")
+    from glider_mission.metrics import PAPER_TABLE4, indicators
+    from glider_mission.run_inprocess import print_indicator_table
+    from glider_mission.series import series_from_simulator_log
+
+    ind_json = indicators(series_from_simulator_log(sim_log, scenario)).to_json_dict()
+    progress = _read_json(out / "progress.json") or {}
+    live = sim_log.get("sim/liveliness_events", np.zeros((0, 3), dtype=np.int64))
+    summary = {"liveliness_events": [[int(a), int(b) + 1, bool(c)] for a, b, c in live.tolist()],
+               "controller": controller, "seed": int(scenario.seed), "gliders": scenario.formation.glider_count,
+               "steps": int(steps), "wall_s": wall, "record": str(out), "simulator_log": str(log_path),
+               "real_time_factor": progress.get("real_time_factor"),
+               "deadline_misses": int(sim_log["sim/deadline_missed"].sum()),
+               "dormant_substitutions": substituted, "indicators": ind_json}
+    print(f"[run_mission] mission flown in {wall:.1f} s wall (lockstep {progress.get('wall_s', float('nan')):.1f} s, "
+          f"real-time factor {progress.get('real_time_factor') or float('nan'):.0f}); deadline misses "
+          f"{summary['deadline_misses']}; dormant substitutions {substituted}; log {log_path}")
+    print_indicator_table(ind_json, PAPER_TABLE4.get(controller))
     if recorder:
         from glider_mission.bag.reader import bag_info
 
@@ -258,8 +326,13 @@ def main(argv: list[str] | None = None) -> int:
         summary["max_abs_difference_vs_inprocess"] = diff
         print(f"[run_mission] largest difference from the in-process engine over {', '.join(STATE_COLUMNS)}: "
               f"{diff:.3g}")
+    if late_failure:
+        summary["failed_nodes"] = late_failure
     if args.json:
         print(json.dumps(summary, allow_nan=False))
+    if late_failure:
+        sys.stderr.write(f"run_mission.sh: the mission completed, but {late_failure} (see {out / 'logs'})\n")
+        return 1
     return 0
 
 

@@ -123,19 +123,10 @@ def main(argv: list[str] | None = None) -> int:
         sys.stderr.write(f"run_inprocess.sh: cannot write the record: {err}\n")
         return 1
     wall_total = time.perf_counter() - start
-    rows = (("reconfiguration time / h", "reconfiguration_time_h"),
-            ("maximum relative deflection / m", "max_relative_deflection_m"),
-            ("std of lateral distance / m", "lateral_distance_std_m"),
-            ("average energy / kJ", "average_energy_kj"))
     print(f"mission {scenario.name}, controller {controller}, seed {scenario.seed}, "
           f"{scenario.formation.glider_count} gliders, {manifest['steps']} steps of {scenario.mission.dt_s:g} s; "
           f"wall {result.wall_s:.2f} s (loop)")
-    print(f"{'indicator':34s} {'this run':>12s} {'paper (Table 4)':>16s}")
-    for label, key in rows:
-        value = ind_json.get(key)
-        ref = getattr(paper, key, None) if paper is not None else None
-        shown = "n/a" if value is None else f"{value:.1f}"
-        print(f"{label:34s} {shown:>12s} {('' if ref is None else f'{ref:.1f}'):>16s}")
+    print_indicator_table(ind_json, paper)
     print(f"record: {path}")
     if args.json:
         print(json.dumps({"controller": controller, "seed": result.seed, "gliders": scenario.formation.glider_count,
@@ -143,6 +134,20 @@ def main(argv: list[str] | None = None) -> int:
                           "record": str(path), "digest": _digest(path), "indicators": ind_json},
                          allow_nan=False))
     return 0
+
+
+def print_indicator_table(ind_json: dict, paper) -> None:
+    """The four Table 4 indicators of a run beside the paper's values for its controller."""
+    rows = (("reconfiguration time / h", "reconfiguration_time_h"),
+            ("maximum relative deflection / m", "max_relative_deflection_m"),
+            ("std of lateral distance / m", "lateral_distance_std_m"),
+            ("average energy / kJ", "average_energy_kj"))
+    print(f"{'indicator':34s} {'this run':>12s} {'paper (Table 4)':>16s}")
+    for label, key in rows:
+        value = ind_json.get(key)
+        ref = getattr(paper, key, None) if paper is not None else None
+        shown = "n/a" if value is None else f"{value:.1f}"
+        print(f"{label:34s} {shown:>12s} {('' if ref is None else f'{ref:.1f}'):>16s}")
 
 
 def _digest(path: pathlib.Path) -> str:

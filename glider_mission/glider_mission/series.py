@@ -33,3 +33,21 @@ def series_from_arrays(arrays: dict, scenario) -> MissionSeries:
                          slot_offsets_m=np.asarray(scenario.formation.offsets_m(), dtype=float),
                          track_heading_rad=float(scenario.track.initial_heading_rad()),
                          dt_s=float(scenario.mission.dt_s))
+
+
+def series_from_simulator_log(log: dict, scenario) -> MissionSeries:
+    """MissionSeries from the simulator node's trajectory log (``simulator_log.npz``).
+
+    The log has the true states, the applied commands with the controllers' modes
+    (DORMANT where the simulator substituted a command) and the leader series from the
+    announcements; zone membership is recomputed from the true positions.
+    """
+    from ocean_env.silent_zones import in_any_zone
+
+    zones = tuple(scenario.silent_zones())
+    x, y = log["state/x_m"], log["state/y_m"]
+    inside = np.asarray(in_any_zone(zones, x, y), dtype=bool) if zones else np.zeros(x.shape, dtype=bool)
+    arrays = {"state/x_m": x, "state/y_m": y, "state/t_s": log["state/t_s"], "state/energy_j": log["state/energy_j"],
+              "state/in_silent_zone": inside, "control/mode": log["control/mode"],
+              "leader/leader_index": log["leader/leader_index"]}
+    return series_from_arrays(arrays, scenario)

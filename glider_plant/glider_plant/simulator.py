@@ -47,6 +47,8 @@ class OfferedCommand:
     pitch_cmd_rad, buoyancy_cmd_ml, heading_cmd_rad : float
     active : bool
         The controller runs (mode not DORMANT): it draws active power.
+    mode : int
+        The controller's reported mode (ControlCommand MODE_*), for the log.
     """
 
     glider_index: int
@@ -56,6 +58,7 @@ class OfferedCommand:
     buoyancy_cmd_ml: float
     heading_cmd_rad: float
     active: bool
+    mode: int = 1
 
 
 class FleetSimulator:
@@ -128,8 +131,11 @@ class FleetSimulator:
         """Gliders without an accepted command for the current step."""
         return [i for i in range(self.n) if self._accepted[i] is None]
 
-    def advance(self) -> list[int]:
-        """Apply the accepted commands (dormant ones for the missing) over [t_k, t_k+1); returns the missing."""
+    def advance(self, deadline_missed: bool = False) -> list[int]:
+        """Apply the accepted commands (dormant ones for the missing) over [t_k, t_k+1); returns the missing.
+
+        ``deadline_missed`` marks the step in the log (the wall-clock deadline passed before
+        every command and the channel's acknowledgement arrived)."""
         if self.finished:
             raise RuntimeError("FleetSimulator.advance: the mission is over")
         st = self.state
@@ -151,12 +157,34 @@ class FleetSimulator:
                                                   active=active), self.dt_s)
         self.log.record_command(self.step_index, pitch, trim, heading, active, np.array(
             [c is None for c in self._accepted]), result.diagnostics.pitch_clamped, result.diagnostics.trim_clamped)
+        self.log.arrays["control/mode"][self.step_index] = [0 if c is None else int(c.mode) for c in self._accepted]
+        self.log.arrays["sim/deadline_missed"][self.step_index] = bool(deadline_missed)
         self._last_heading = heading
         self.state = result.state
         self.step_index += 1
         self.log.record_state(self.step_index, self.state)
         self._accepted = [None] * self.n
         return missing
+
+
+def leader_series(steps: int, initial_leader: int, announcements: list[tuple[int, int, int]]) -> np.ndarray:
+    """leader_index (steps,) from announcements (step_index, evaluation_index, leader_index): the
+    leader of the newest evaluation made at or before each step, the initial one before any."""
+    out = np.full(steps, int(initial_leader), dtype=np.int16)
+    for step, _idx, leader in sorted(announcements, key=lambda a: (a[0], a[1])):
+        if 0 <= step < steps:
+            out[step:] = leader
+    return out
+
+
+def write_progress(path: str | os.PathLike, data: dict) -> None:
+    """A small JSON progress file, replaced atomically (read by run_mission.sh for its progress bar)."""
+    import json
+
+    target = pathlib.Path(path)
+    tmp = target.with_name(f".{target.name}.tmp")
+    tmp.write_text(json.dumps(data), encoding="utf-8")
+    os.replace(tmp, target)
 
 
 class TrajectoryLog:
@@ -173,6 +201,10 @@ class TrajectoryLog:
             self.arrays["control/" + f] = np.zeros((steps, n))
         for f in ("active", "dormant_substituted", "pitch_clamped", "trim_clamped"):
             self.arrays["control/" + f] = np.zeros((steps, n), dtype=bool)
+        self.arrays["control/mode"] = np.zeros((steps, n), dtype=np.int8)
+        self.arrays["sim/deadline_missed"] = np.zeros(steps, dtype=bool)
+        # The leader from step k on (the newest announcement made at or before k), filled at the end.
+        self.arrays["leader/leader_index"] = np.zeros(steps, dtype=np.int16)
 
     def record_state(self, k: int, st: FleetState) -> None:
         self.arrays["state/t_s"][k] = st.t_s

@@ -16,21 +16,24 @@ the step index alone.
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 import pathlib
 import sys
 from dataclasses import dataclass
 
+import numpy as np
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 
-from glider_msgs.msg import ControlCommand, GliderState, LockstepSignal, NavigationFix
-from glider_plant.simulator import FleetSimulator, OfferedCommand
+from glider_msgs.msg import ControlCommand, GliderState, LeaderAnnouncement, LockstepSignal, NavigationFix
+from glider_plant.simulator import FleetSimulator, OfferedCommand, leader_series, write_progress
 from ocean_env.ros import qos, topics
 from ocean_env.ros.sim_time import stamp_of
 from ocean_env.scenario import ScenarioError, load_scenario
@@ -117,8 +120,12 @@ class SimulatorNode(Node):
                            for i in range(n)]
         self.fix_pubs = [self.create_publisher(NavigationFix, topics.glider_topic(i, topics.NAVIGATION_FIX),
                                                qos.CONTROL) for i in range(n)]
-        self.command_subs = [self.create_subscription(ControlCommand, topics.glider_topic(i, topics.CONTROL_COMMAND),
-                                                      self._on_command, qos.CONTROL) for i in range(n)]
+        self._alive = [True] * n
+        self.liveliness_events: list[tuple[int, int, bool]] = []  # (step, glider index, alive)
+        self.command_subs = [self.create_subscription(
+            ControlCommand, topics.glider_topic(i, topics.CONTROL_COMMAND), self._on_command, qos.CONTROL_LIVELY,
+            event_callbacks=SubscriptionEventCallbacks(liveliness=functools.partial(self._on_liveliness, i)))
+            for i in range(n)]
         self.ack_sub = self.create_subscription(LockstepSignal, topics.ACK, self._on_ack, qos.CONTROL)
         self._comms_acked = -1
         self._started = False
@@ -129,6 +136,10 @@ class SimulatorNode(Node):
         self._t0 = self._wall.now()
         self._step_started = None
         self._last_publish = None
+        self._t_step0 = None
+        self._announcements: list[tuple[int, int, int]] = []
+        self.initial_leader = int(scenario.formation.leader_index)
+        self.create_subscription(LeaderAnnouncement, topics.LEADER_ANNOUNCEMENT, self._on_announcement, qos.LATCHED)
         # Wall-clock timer: the start-up check and the step deadline (not node logic).
         self._timer = self.create_timer(0.02, self._on_timer, clock=self._wall)
 
@@ -162,6 +173,7 @@ class SimulatorNode(Node):
             missing = self._missing_peers()
             if not missing:
                 self._started = True
+                self._t_step0 = now
                 self.get_logger().info(f"every peer matched: step 0 of {self.sim.steps}")
                 self._publish_step()
             elif (now - self._t0).nanoseconds * 1e-9 > self.params.startup_timeout_s:
@@ -183,7 +195,7 @@ class SimulatorNode(Node):
             self.get_logger().warning(f"step {self.sim.step_index}: deadline passed; dormant command for "
                                       f"{[i + 1 for i in missing]}; comms acknowledged: "
                                       f"{self._comms_acked >= self.sim.step_index}")
-            self._advance()
+            self._advance(deadline_missed=True)
 
     # ---------------------------------------------------------------- lockstep
     def _publish_step(self, resend: bool = False) -> None:
@@ -240,8 +252,35 @@ class SimulatorNode(Node):
                                       incarnation=int(msg.incarnation), pitch_cmd_rad=float(msg.pitch_cmd_rad),
                                       buoyancy_cmd_ml=float(msg.buoyancy_cmd_ml),
                                       heading_cmd_rad=float(msg.heading_cmd_rad),
-                                      active=int(msg.mode) != ControlCommand.MODE_DORMANT))
+                                      active=int(msg.mode) != ControlCommand.MODE_DORMANT, mode=int(msg.mode)))
         self._maybe_advance()
+
+    def _on_liveliness(self, i: int, status) -> None:
+        # Only a real transition counts: at start-up Fast DDS may report alive_count 0 for a
+        # writer that has matched but not yet asserted its liveliness (seen: a controller marked
+        # dead at step 0 while it was running). Dead = an alive writer became not alive, with
+        # none left alive; alive again = an alive writer appeared.
+        if int(status.not_alive_count_change) > 0 and int(status.alive_count) == 0:
+            alive = False
+        elif int(status.alive_count_change) > 0 and int(status.alive_count) > 0:
+            alive = True
+        else:
+            return
+        if alive == self._alive[i]:
+            return
+        self._alive[i] = alive
+        k = self.sim.step_index
+        self.liveliness_events.append((k, i, alive))
+        if alive:
+            self.get_logger().info(f"step {k}: the controller of glider {i + 1} is alive again")
+        else:
+            self.get_logger().warning(f"step {k}: the controller of glider {i + 1} is not alive (liveliness lease "
+                                      f"{qos.LIVELINESS_LEASE_S:g} s ran out): dormant command until it returns")
+        self._maybe_advance()
+
+    def _on_announcement(self, msg: LeaderAnnouncement) -> None:
+        # For the log's leader series only; the simulator's stepping does not depend on it.
+        self._announcements.append((int(msg.step_index), int(msg.evaluation_index), int(msg.leader_id) - 1))
 
     def _on_ack(self, msg: LockstepSignal) -> None:
         if msg.source == LockstepSignal.SOURCE_COMMS:
@@ -249,11 +288,21 @@ class SimulatorNode(Node):
             self._maybe_advance()
 
     def _maybe_advance(self) -> None:
-        if self._started and not self.done and not self.sim.missing() and self._comms_acked >= self.sim.step_index:
+        # Only live controllers are waited for; a dead one gets the dormant command at once.
+        waiting = [i for i in self.sim.missing() if self._alive[i]]
+        if self._started and not self.done and not waiting and self._comms_acked >= self.sim.step_index:
             self._advance()
 
-    def _advance(self) -> None:
-        self.sim.advance()
+    def _advance(self, deadline_missed: bool = False) -> None:
+        self.sim.advance(deadline_missed)
+        k = self.sim.step_index
+        if k == self.sim.steps or k % max(1, self.sim.steps // 200) == 0:
+            wall = (self._wall.now() - self._t_step0).nanoseconds * 1e-9 if self._t_step0 is not None else 0.0
+            sim_s = k * self.sim.dt_s
+            write_progress(pathlib.Path(self.params.output_dir) / "progress.json",
+                           {"step": k, "steps": self.sim.steps, "sim_h": sim_s / 3600.0, "wall_s": wall,
+                            "real_time_factor": sim_s / wall if wall > 0 else None,
+                            "deadline_misses": self.deadline_misses})
         if self.sim.finished:
             self._finish()
         else:
@@ -261,8 +310,14 @@ class SimulatorNode(Node):
 
     def _finish(self) -> None:
         out = pathlib.Path(self.params.output_dir)
+        self.sim.log.arrays["leader/leader_index"] = leader_series(self.sim.steps, self.initial_leader,
+                                                                   self._announcements)
+        ev = np.array(self.liveliness_events, dtype=np.int64).reshape(-1, 3)
+        self.sim.log.arrays["sim/liveliness_events"] = ev  # rows: step, glider index, alive (1) or not (0)
         path = self.sim.log.save(out / "simulator_log.npz")
         rejected = {v.name: c for v, c in self.sim.rejected.items() if c}
+        self.get_logger().info(f"liveliness events (step, glider, alive): "
+                               f"{[(k, i + 1, a) for k, i, a in self.liveliness_events]}")
         self.get_logger().info(f"mission done: {self.sim.steps} steps; log {path}; deadline misses "
                                f"{self.deadline_misses}; dormant substitutions "
                                f"{self.sim.dormant_substitutions.tolist()}; rejected commands {rejected}")

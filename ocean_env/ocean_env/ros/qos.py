@@ -19,10 +19,22 @@
 
 from __future__ import annotations
 
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.duration import Duration
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
+
+# A controller that dies (even by SIGKILL, which no shutdown code sees) is declared not
+# alive by DDS when its writers' lease runs out: this bounds the detection time. Fast DDS's
+# default participant lease (20 s) would be far longer.
+LIVELINESS_LEASE_S = 2.0
 
 CONTROL = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# The controllers' outputs (command, prediction, report): the lockstep profile with an
+# automatic liveliness lease, so that the simulator and the comms channel learn within
+# LIVELINESS_LEASE_S that a controller is gone and stop waiting for it.
+CONTROL_LIVELY = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                            durability=DurabilityPolicy.TRANSIENT_LOCAL, liveliness=LivelinessPolicy.AUTOMATIC,
+                            liveliness_lease_duration=Duration(seconds=LIVELINESS_LEASE_S))
 LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 CLOCK = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
