@@ -95,6 +95,49 @@ def test_run_mission_flies_over_dds_and_matches_the_inprocess_engine(ros_env, tm
     # Per step: 3 x 2 predictions, 3 reports, 3 announcement copies.
     assert counts["/comms/events"] == 300 * 12
     assert counts["/leader/announcement"] >= 1
+    _check_bag_with_independent_readers(out / "bag", counts)
+
+
+def _check_bag_with_independent_readers(bag, counts):
+    """The bag read by rosbags (rosbag2 reader) and by the mcap reader with mcap_ros2's decoder:
+    the same topics and counts; every blackout drop is a CommsEvent; no prediction crosses one."""
+    import pathlib
+
+    import numpy as np
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    from rosbags.rosbag2 import Reader
+
+    with Reader(bag) as reader:
+        rosbags_counts = {}
+        for conn in reader.connections:
+            rosbags_counts[conn.topic] = rosbags_counts.get(conn.topic, 0) + conn.msgcount
+    assert rosbags_counts == counts
+    in_zone = {}  # (step, glider id) -> inside a silent zone (ground truth)
+    dropped_zone, events, inbox_pairs = set(), 0, []
+    mcap_file = next(pathlib.Path(bag).glob("*.mcap"))
+    with open(mcap_file, "rb") as fh:
+        reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+        for _schema, channel, _message, msg in reader.iter_decoded_messages():
+            if channel.topic.endswith("/state"):
+                in_zone[(msg.step_index, msg.glider_id)] = msg.in_silent_zone
+            elif channel.topic == "/comms/events":
+                events += 1
+                if not msg.delivered and msg.reason == 1:  # REASON_SILENT_ZONE
+                    dropped_zone.add((msg.message_step_index, msg.source_id, msg.destination_id))
+            elif channel.topic.endswith("/inbox"):
+                inbox_pairs += [(msg.step_index, t.glider_id, msg.destination_id) for t in msg.trajectories]
+    assert events == counts["/comms/events"]
+    assert any(in_zone.values()), "the mission entered the silent zone"
+    for step, src, dst in inbox_pairs:
+        assert not in_zone[(step, src)] and not in_zone[(step, dst)], (step, src, dst)
+    # Every prediction offered from or to a glider in the zone was dropped, as an event.
+    for (step, gid), inside in in_zone.items():
+        if inside and (step, gid) in in_zone:
+            for other in (1, 2, 3):
+                if other != gid and step < 300:
+                    assert (step, gid, other) in dropped_zone and (step, other, gid) in dropped_zone
+    assert np.isfinite(len(dropped_zone)) and dropped_zone
 
 
 def test_run_mission_bad_arguments_exit_2(ros_env, tmp_path):
@@ -103,3 +146,16 @@ def test_run_mission_bad_arguments_exit_2(ros_env, tmp_path):
         result = run(["bash", str(SCRIPTS / "run_mission.sh"), *args], env=ros_env, timeout_s=120)
         assert result.returncode == 2, result.stdout + result.stderr
         assert needle in result.stderr
+
+
+def test_a_misspelled_node_parameter_is_refused(ros_env, tmp_path):
+    # rclpy ignores overrides of undeclared parameters; the nodes refuse them, naming the key.
+    from ocean_env.scenario import default_scenario_path
+
+    params = tmp_path / "p.yaml"
+    params.write_text("/**:\n  ros__parameters:\n    glider_idd: 3\n")
+    result = run(["bash", str(SCRIPTS / "run_node.sh"), "controller", "--glider-id", "1", "--scenario",
+                  str(default_scenario_path("default")), "--ros-args", "--params-file", str(params)],
+                 env=ros_env, timeout_s=120)
+    assert result.returncode == 2, result.stdout + result.stderr
+    assert "glider_idd" in result.stderr and "allowed" in result.stderr

@@ -34,6 +34,7 @@ from glider_dmpc.scenario_controller import config_from_scenario, plan_from_scen
 from glider_msgs.msg import (ControlCommand, GliderReport, InboxBatch, NavigationFix, PredictedTrajectory,
                              TrajectoryInput, TrajectoryState)
 from ocean_env.ros import qos, topics
+from ocean_env.ros.params import check_unknown_parameters
 from ocean_env.scenario import ScenarioError, load_scenario
 
 CONTROLLER_CODES = {"enhanced_dmpc": ControlCommand.CONTROLLER_ENHANCED_DMPC,
@@ -97,6 +98,7 @@ class ControllerNode(Node):
             glider_id=int(self.get_parameter("glider_id").value),
             scenario_path=str(self.get_parameter("scenario_path").value),
             frame_id=str(self.get_parameter("frame_id").value))
+        check_unknown_parameters(self)
         scenario = load_scenario(self.params.scenario_path)
         n = scenario.formation.glider_count
         if not 1 <= self.params.glider_id <= n:

@@ -26,6 +26,7 @@ from glider_leader.election import GliderReport, LeaderConfig
 from glider_leader.evaluator import Evaluator, ReportMessage, launch_reports
 from glider_msgs.msg import EvaluatorInbox, LeaderAnnouncement, LeaderCandidateScore, LockstepSignal
 from ocean_env.ros import qos, topics
+from ocean_env.ros.params import check_unknown_parameters
 from ocean_env.ros.sim_time import stamp_of
 from ocean_env.scenario import ScenarioError, load_scenario
 
@@ -79,6 +80,7 @@ class LeaderNode(Node):
             description="mission frame name stamped on messages", read_only=True))
         self.params = LeaderNodeParameters(scenario_path=str(self.get_parameter("scenario_path").value),
                                            frame_id=str(self.get_parameter("frame_id").value))
+        check_unknown_parameters(self)
         scenario = load_scenario(self.params.scenario_path)
         from glider_dmpc.scenario_controller import config_from_scenario
 

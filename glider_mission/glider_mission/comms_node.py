@@ -30,6 +30,7 @@ from glider_msgs.msg import (CommsEvent, EvaluatorInbox, GliderReport, GliderSta
                              LockstepSignal, PredictedTrajectory)
 from ocean_env.comms import MessageKind
 from ocean_env.ros import qos, topics
+from ocean_env.ros.params import check_unknown_parameters
 from ocean_env.ros.sim_time import stamp_of
 from ocean_env.scenario import ScenarioError, load_scenario
 
@@ -66,6 +67,7 @@ class CommsNode(Node):
             description="mission frame name stamped on messages", read_only=True))
         self.params = CommsNodeParameters(scenario_path=str(self.get_parameter("scenario_path").value),
                                           frame_id=str(self.get_parameter("frame_id").value))
+        check_unknown_parameters(self)
         scenario = load_scenario(self.params.scenario_path)
         from glider_dmpc.scenario_controller import config_from_scenario
 

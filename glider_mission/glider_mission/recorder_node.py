@@ -31,6 +31,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
+from ocean_env.ros.params import check_unknown_parameters
 from glider_mission.bag.schema import SchemaNotFoundError, message_definition, type_description_hash
 from glider_mission.bag.writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE, BagWriter, BagError, offered_qos_profiles_yaml
 
@@ -151,6 +152,10 @@ class RecorderNode(Node):
         overrides.append(Parameter("use_sim_time", Parameter.Type.BOOL, True))
         super().__init__(NODE_NAME, parameter_overrides=overrides, **kwargs)
         self.params = self._read_params()
+        try:
+            check_unknown_parameters(self)
+        except ValueError as err:
+            raise RecorderConfigError(str(err)) from None
         self._recorded: dict[str, _Recorded] = {}
         self._skipped: dict[str, str] = {}
         self._warned_mixed: set[str] = set()

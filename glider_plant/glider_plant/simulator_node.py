@@ -35,6 +35,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from glider_msgs.msg import ControlCommand, GliderState, LeaderAnnouncement, LockstepSignal, NavigationFix
 from glider_plant.simulator import FleetSimulator, OfferedCommand, leader_series, write_progress
 from ocean_env.ros import qos, topics
+from ocean_env.ros.params import check_unknown_parameters
 from ocean_env.ros.sim_time import stamp_of
 from ocean_env.scenario import ScenarioError, load_scenario
 from ocean_env.silent_zones import in_any_zone
@@ -108,6 +109,7 @@ class SimulatorNode(Node):
             steps=int(g("steps").value), command_deadline_s=float(g("command_deadline_s").value),
             startup_timeout_s=float(g("startup_timeout_s").value), expect_leader=bool(g("expect_leader").value),
             frame_id=str(g("frame_id").value), expect_recorder=bool(g("expect_recorder").value))
+        check_unknown_parameters(self)
         scenario = load_scenario(self.params.scenario_path)
         steps = None if self.params.steps < 0 else self.params.steps
         self.sim = FleetSimulator(scenario, steps)
