@@ -154,8 +154,13 @@ def test_a_misspelled_node_parameter_is_refused(ros_env, tmp_path):
 
     params = tmp_path / "p.yaml"
     params.write_text("/**:\n  ros__parameters:\n    glider_idd: 3\n")
-    result = run(["bash", str(SCRIPTS / "run_node.sh"), "controller", "--glider-id", "1", "--scenario",
-                  str(default_scenario_path("default")), "--ros-args", "--params-file", str(params)],
+    from glider_dmpc.mission_file import controller_mission_mapping, dump_controller_mission
+    from ocean_env.scenario import load_scenario
+
+    mission = tmp_path / "controller_mission.yaml"
+    mission.write_text(dump_controller_mission(controller_mission_mapping(load_scenario(default_scenario_path()))))
+    result = run(["bash", str(SCRIPTS / "run_node.sh"), "controller", "--glider-id", "1", "--mission",
+                  str(mission), "--ros-args", "--params-file", str(params)],
                  env=ros_env, timeout_s=120)
     assert result.returncode == 2, result.stdout + result.stderr
     assert "glider_idd" in result.stderr and "allowed" in result.stderr

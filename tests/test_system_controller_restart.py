@@ -52,7 +52,7 @@ def test_killed_controller_is_detected_and_a_restarted_one_rejoins(ros_env, tmp_
         # The simulator keeps stepping without it (liveliness lease 2 s, no 30 s deadline waits).
         _wait(lambda: _progress(out) >= killed_at + 100, 60, "the mission to go on without controller 2")
         restarted = subprocess.Popen(["bash", str(SCRIPTS / "run_node.sh"), "controller", "--glider-id", "2",
-                                      "--scenario", str(out / "scenario.yaml")], env=ros_env,
+                                      "--mission", str(out / "controller_mission.yaml")], env=ros_env,
                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
         stdout, stderr = mission.communicate(timeout=400)
     finally:

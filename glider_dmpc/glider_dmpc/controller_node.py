@@ -8,11 +8,12 @@ of step k and the comms channel's delivery batch of step k - 1 have both arrived
 Run one glider per process:
 
     ros2 run glider_dmpc controller_node --ros-args -r __ns:=/glider_1 \
-        -p glider_id:=1 -p scenario_path:=run/scenario.yaml -p use_sim_time:=true
+        -p glider_id:=1 -p mission_path:=run/controller_mission.yaml -p use_sim_time:=true
 
 or several in one process (one node per glider, one executor; the composition
 convention for large fleets): ``controller_node --glider-ids 1,2,3 --ros-args -p
-scenario_path:=...``.
+mission_path:=...``. The node reads only the controller mission file (a-priori data),
+never the scenario, which holds the true ocean.
 """
 
 from __future__ import annotations
@@ -30,12 +31,11 @@ from rclpy.node import Node
 
 from glider_dmpc.agent import Announcement, GliderAgent
 from glider_dmpc.controller import OwnFix, SharedTrajectory
-from glider_dmpc.scenario_controller import config_from_scenario, plan_from_scenario
+from glider_dmpc.mission_file import load_controller_mission
 from glider_msgs.msg import (ControlCommand, GliderReport, InboxBatch, NavigationFix, PredictedTrajectory,
                              TrajectoryInput, TrajectoryState)
 from ocean_env.ros import qos, topics
 from ocean_env.ros.params import check_unknown_parameters
-from ocean_env.scenario import ScenarioError, load_scenario
 
 CONTROLLER_CODES = {"enhanced_dmpc": ControlCommand.CONTROLLER_ENHANCED_DMPC,
                     "conventional_mpc": ControlCommand.CONTROLLER_CONVENTIONAL_MPC,
@@ -50,14 +50,14 @@ class ControllerNodeParameters:
     ----------
     glider_id : int
         1..N; must match the namespace /glider_<id>.
-    scenario_path : str
-        The scenario as run (seed and controller type included).
+    mission_path : str
+        The controller mission file (``glider_dmpc.mission_file``): a-priori data only.
     frame_id : str
         Mission frame name stamped on every message.
     """
 
     glider_id: int
-    scenario_path: str
+    mission_path: str
     frame_id: str
 
 
@@ -92,27 +92,23 @@ class ControllerNode(Node):
         self.declare_parameter("glider_id", glider_id if glider_id is not None else 1,
                                _descriptor("this glider's id, 1..N (namespace /glider_<id>)",
                                            integer_range=(1, 65535)))
-        self.declare_parameter("scenario_path", "", _descriptor("scenario YAML as run (seed, controller type)"))
+        self.declare_parameter("mission_path", "", _descriptor(
+            "controller mission YAML (a-priori data only: track, slots, zones, timing, controller parameters)"))
         self.declare_parameter("frame_id", "mission", _descriptor("mission frame name stamped on messages"))
         self.params = ControllerNodeParameters(
             glider_id=int(self.get_parameter("glider_id").value),
-            scenario_path=str(self.get_parameter("scenario_path").value),
+            mission_path=str(self.get_parameter("mission_path").value),
             frame_id=str(self.get_parameter("frame_id").value))
         check_unknown_parameters(self)
-        scenario = load_scenario(self.params.scenario_path)
-        n = scenario.formation.glider_count
+        mission = load_controller_mission(self.params.mission_path)
+        n = len(mission.plans)
         if not 1 <= self.params.glider_id <= n:
-            raise ValueError(f"parameter glider_id = {self.params.glider_id}: allowed 1..{n} (the scenario's "
-                             f"formation.glider_count)")
+            raise ValueError(f"parameter glider_id = {self.params.glider_id}: allowed 1..{n} (the mission's gliders)")
         self.index = self.params.glider_id - 1
-        self.dt_s = float(scenario.mission.dt_s)
-        self.start_time_s = float(scenario.mission.start_time_s)
-        config = config_from_scenario(scenario)
-        from glider_leader.election import LeaderConfig
-
-        self.agent = GliderAgent(plan_from_scenario(scenario, self.index), config,
-                                 int(scenario.formation.leader_index), LeaderConfig.from_scenario(scenario).alpha)
-        self.controller_code = CONTROLLER_CODES[scenario.controller.type]
+        self.dt_s = mission.dt_s
+        self.start_time_s = mission.start_time_s
+        self.agent = GliderAgent(mission.plans[self.index], mission.config, mission.initial_leader, mission.alpha)
+        self.controller_code = CONTROLLER_CODES[mission.config.name]
         # A new incarnation at every start: the simulator rejects commands of an older one.
         self.incarnation = int.from_bytes(os.urandom(6), "big")
         self._fixes: dict[int, NavigationFix] = {}
@@ -246,7 +242,7 @@ def main(argv: list[str] | None = None) -> int:
         for node in nodes:
             executor.add_node(node)
         executor.spin()
-    except (ScenarioError, ValueError) as err:
+    except ValueError as err:
         sys.stderr.write(f"controller_node: {err}\n")
         return 2
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -38,7 +38,7 @@ import numpy as np
 from glider_dmpc.agent import Announcement, GliderAgent
 from glider_dmpc.controller import OwnFix
 from glider_dmpc.modes import Mode
-from glider_dmpc.scenario_controller import config_from_scenario, plan_from_scenario
+from glider_dmpc.mission_file import controller_mission_from_mapping, controller_mission_mapping
 from glider_leader.election import GliderReport, LeaderConfig
 from glider_leader.evaluator import Evaluator, ReportMessage, launch_reports
 from glider_mission.channel import ChannelRouter
@@ -154,14 +154,16 @@ def run_mission(scenario, steps: int | None = None, progress: Callable[[int, int
     dt = float(scenario.mission.dt_s)
     plant = plant_from_scenario(scenario)
     state = initial_fleet_state(plant, scenario)
-    base_config = config_from_scenario(scenario)
+    # The controllers get the a-priori mission data through the same mapping as the controller
+    # nodes' file (glider_dmpc.mission_file), so that both build identical plans and configurations.
+    mission = controller_mission_from_mapping(controller_mission_mapping(scenario))
+    base_config = mission.config
     if config_overrides:
         base_config = dataclasses.replace(base_config, **config_overrides)
     leader_cfg = LeaderConfig.from_scenario(scenario)
     initial_leader = int(scenario.formation.leader_index)
     # Every glider starts knowing the initial leader (a-priori mission data).
-    agents = [GliderAgent(plan_from_scenario(scenario, i), base_config, initial_leader, leader_cfg.alpha)
-              for i in range(n)]
+    agents = [GliderAgent(mission.plans[i], base_config, mission.initial_leader, mission.alpha) for i in range(n)]
     horizon_points = agents[0].horizon_points
     zones = tuple(scenario.silent_zones())
     rotation = bool(base_config.features.leader_rotation)

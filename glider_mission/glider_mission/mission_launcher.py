@@ -109,6 +109,7 @@ def _node_commands(args, scenario, scenario_path: pathlib.Path, out: pathlib.Pat
                    expect_recorder: bool = False) -> list[tuple[str, list[str]]]:
     py = sys.executable
     common = ["-p", f"scenario_path:={scenario_path}"]
+    mission = ["-p", f"mission_path:={scenario_path.parent / 'controller_mission.yaml'}"]
     n = scenario.formation.glider_count
     cmds = [("comms", [py, "-m", "glider_mission.comms_node", "--ros-args", *common, "-p", "use_sim_time:=true"]),
             ("leader", [py, "-m", "glider_leader.leader_node", "--ros-args", *common, "-p", "use_sim_time:=true"])]
@@ -119,12 +120,12 @@ def _node_commands(args, scenario, scenario_path: pathlib.Path, out: pathlib.Pat
         if len(group) == 1:
             g = group[0]
             cmds.append((f"controller_{g}", [py, "-m", "glider_dmpc.controller_node", "--ros-args", "-r",
-                                             f"__ns:=/glider_{g}", "-p", f"glider_id:={g}", *common,
+                                             f"__ns:=/glider_{g}", "-p", f"glider_id:={g}", *mission,
                                              "-p", "use_sim_time:=true"]))
         else:
             cmds.append((f"controllers_{group[0]}-{group[-1]}",
                          [py, "-m", "glider_dmpc.controller_node", "--glider-ids", ",".join(map(str, group)),
-                          "--ros-args", *common, "-p", "use_sim_time:=true"]))
+                          "--ros-args", *mission, "-p", "use_sim_time:=true"]))
     sim = [py, "-m", "glider_plant.simulator_node", "--ros-args", *common, "-p", f"output_dir:={out}",
            "-p", f"command_deadline_s:={args.deadline_s}", "-p", f"startup_timeout_s:={args.startup_timeout_s}",
            "-p", f"expect_recorder:={'true' if expect_recorder else 'false'}"]
@@ -227,6 +228,11 @@ def main(argv: list[str] | None = None) -> int:
             stale.unlink()
     scenario_path = out / "scenario.yaml"
     scenario_path.write_text(dump_scenario(scenario), encoding="utf-8")
+    # The controllers read only the a-priori mission data, never the scenario (the true ocean).
+    from glider_dmpc.mission_file import controller_mission_mapping, dump_controller_mission
+
+    (out / "controller_mission.yaml").write_text(dump_controller_mission(controller_mission_mapping(scenario)),
+                                                 encoding="utf-8")
     steps = args.steps if args.steps is not None else scenario.mission.step_count()
     print(f"[run_mission] {scenario.name}, {controller}, seed {scenario.seed}, {scenario.formation.glider_count} "
           f"gliders, {steps} steps; ROS_DOMAIN_ID {os.environ.get('ROS_DOMAIN_ID', '0')}; run directory {out}",

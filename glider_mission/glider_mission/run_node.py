@@ -1,6 +1,6 @@
 """Command line of bringup_scripts/run_node.sh: start one node of the distributed system by hand.
 
-    run_node.sh controller --glider-id 2 --scenario RUN/scenario.yaml [--ros-args ...]
+    run_node.sh controller --glider-id 2 --mission RUN/controller_mission.yaml [--ros-args ...]
     run_node.sh simulator|comms|leader|recorder --scenario RUN/scenario.yaml [--ros-args ...]
 
 For a node on another host, or to restart a controller into a running mission (a new
@@ -30,13 +30,20 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("node", choices=sorted(MODULES), help="which node")
     parser.add_argument("--scenario", help="scenario YAML as run (the run directory's scenario.yaml)")
     parser.add_argument("--glider-id", type=int, help="controller: the glider's id, 1..N")
+    parser.add_argument("--mission", help="controller: the run directory's controller_mission.yaml (a-priori data)")
     parser.add_argument("--output-dir", help="simulator: where its log goes; recorder: the bag directory")
     try:
         opts = parser.parse_args(args)
     except SystemExit as exc:
         return int(exc.code or 0)
     params: list[str] = []
-    if opts.node != "recorder":
+    if opts.node == "controller":
+        if not opts.mission or not pathlib.Path(opts.mission).is_file():
+            sys.stderr.write(f"run_node.sh: controller needs --mission FILE (the run directory's controller_mission.yaml"
+                             f"; got {opts.mission!r})\n")
+            return 2
+        params += ["-p", f"mission_path:={pathlib.Path(opts.mission).resolve()}"]
+    elif opts.node != "recorder":
         if not opts.scenario:
             sys.stderr.write(f"run_node.sh: {opts.node} needs --scenario FILE (the run directory's scenario.yaml)\n")
             return 2

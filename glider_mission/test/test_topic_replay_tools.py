@@ -94,6 +94,25 @@ def run(script: pathlib.Path, *args, domain: int = 89, timeout: float = 90) -> s
                           cwd=REPO, env=env_for(domain))
 
 
+def run_all(domain: int, commands: dict[str, tuple], timeout: float = 90) -> dict[str, subprocess.CompletedProcess]:
+    """topic.sh commands side by side; every one is waited for (or killed) before returning."""
+    procs = {key: subprocess.Popen(["bash", str(TOPIC_SH), *map(str, args)], stdout=subprocess.PIPE,
+                                   stderr=subprocess.PIPE, stdin=subprocess.DEVNULL, text=True, cwd=REPO,
+                                   env=env_for(domain), start_new_session=True)
+             for key, args in commands.items()}
+    results = {}
+    try:
+        for key, proc in procs.items():
+            out, err = proc.communicate(timeout=timeout)
+            results[key] = subprocess.CompletedProcess(proc.args, proc.returncode, out, err)
+    finally:
+        for proc in procs.values():
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait(timeout=10)
+    return results
+
+
 class Replay:
     """replay.sh as a background process (own process group), output in files; stop() always."""
 
@@ -269,60 +288,66 @@ def test_replay_makes_topic_echo_show_the_recorded_messages(bag, tmp_path):
     domain = 81
     replay = Replay(tmp_path, domain, bag, "--rate", "20", "--loop", "--delay", "0.5")
     try:
+        # Independent looks at the replay, run side by side as several users would.
+        r = run_all(domain, {
+            "echo": ("echo", "/glider_1/state", "--once", "--timeout", "30"),
+            "field": ("echo", "/glider_1/state", "--field", "x_m", "--count", "5", "--timeout", "30"),
+            "chatter": ("echo", "/chatter", "--once", "--timeout", "30"),
+            "clock": ("echo", "/clock", "--field", "clock.sec", "--once", "--timeout", "30"),
+            "list": ("list", "-t"),
+            "info": ("info", "/glider_1/state"),
+            "info_v": ("info", "/glider_1/state", "-v"),
+            "info_chatter": ("info", "/chatter", "-v"),
+            "unknown": ("info", "/not_there", "--spin-time", "1"),
+        })
         # echo: a recorded message, field by field as ros2 topic echo prints it.
-        result = run(TOPIC_SH, "echo", "/glider_1/state", "--once", "--timeout", "30", domain=domain)
-        assert result.returncode == 0, result.stderr + replay.output()
-        out = result.stdout
+        assert r["echo"].returncode == 0, r["echo"].stderr + replay.output()
+        out = r["echo"].stdout
         assert out.endswith("---\n") and out.count("---\n") == 1
         k = int(re.search(r"^step_index: (\d+)$", out, re.M).group(1))
         assert 0 <= k < N
         assert f"x_m: {X0 + k}\n" in out and f"    sec: {T0_S + k}\n" in out and "frame_id: mission" in out
         assert "glider_id: 1\n" in out
 
-        result = run(TOPIC_SH, "echo", "/glider_1/state", "--field", "x_m", "--count", "5", "--timeout", "30",
-                     domain=domain)
-        assert result.returncode == 0, result.stderr
-        values = [float(v) for v in result.stdout.split("---\n") if v.strip()]
+        assert r["field"].returncode == 0, r["field"].stderr
+        values = [float(v) for v in r["field"].stdout.split("---\n") if v.strip()]
         assert len(values) == 5 and all(v in {X0 + i for i in range(N)} for v in values), values
 
-        result = run(TOPIC_SH, "echo", "/chatter", "--once", "--timeout", "30", domain=domain)
-        assert result.returncode == 0 and re.fullmatch(r"data: step \d+\n---\n", result.stdout), result.stdout
+        assert r["chatter"].returncode == 0 and re.fullmatch(r"data: step \d+\n---\n", r["chatter"].stdout), r["chatter"]
 
         # The clock made from the log times.
-        result = run(TOPIC_SH, "echo", "/clock", "--field", "clock.sec", "--once", "--timeout", "30", domain=domain)
-        assert result.returncode == 0, result.stderr
-        assert T0_S <= int(result.stdout.split("\n")[0]) < T0_S + N
+        assert r["clock"].returncode == 0, r["clock"].stderr
+        assert T0_S <= int(r["clock"].stdout.split("\n")[0]) < T0_S + N
 
         # list -t: the replayed topics with their types.
-        result = run(TOPIC_SH, "list", "-t", domain=domain)
-        assert result.returncode == 0, result.stderr
+        assert r["list"].returncode == 0, r["list"].stderr
         for line in ("/glider_1/state [glider_msgs/msg/GliderState]",
                      "/simulation/step [glider_msgs/msg/LockstepSignal]", "/chatter [std_msgs/msg/String]",
                      "/clock [rosgraph_msgs/msg/Clock]"):
-            assert line in result.stdout.splitlines(), result.stdout
+            assert line in r["list"].stdout.splitlines(), r["list"].stdout
 
         # info (-v): counts and the recorded QoS.
-        result = run(TOPIC_SH, "info", "/glider_1/state", domain=domain)
-        assert result.returncode == 0, result.stderr
-        assert result.stdout.startswith("Type: glider_msgs/msg/GliderState\nPublisher count: 1\nSubscription count: ")
-        result = run(TOPIC_SH, "info", "/glider_1/state", "-v", domain=domain)
-        assert "Node name: replay\n" in result.stdout and "Endpoint type: PUBLISHER" in result.stdout
-        assert "  Reliability: RELIABLE\n" in result.stdout and "  Durability: TRANSIENT_LOCAL\n" in result.stdout
-        result = run(TOPIC_SH, "info", "/chatter", "-v", domain=domain)
-        assert "  Reliability: BEST_EFFORT\n" in result.stdout and "  Durability: VOLATILE\n" in result.stdout
-        result = run(TOPIC_SH, "info", "/not_there", "--spin-time", "1", domain=domain)
-        assert result.returncode == 1 and "Unknown topic '/not_there'" in result.stderr
+        assert r["info"].returncode == 0, r["info"].stderr
+        assert r["info"].stdout.startswith("Type: glider_msgs/msg/GliderState\nPublisher count: 1\n"
+                                           "Subscription count: "), r["info"].stdout
+        out = r["info_v"].stdout
+        assert out.startswith("Type: glider_msgs/msg/GliderState\n\nPublisher count: 1\n\n"), out
+        assert "Node name: replay\n" in out and "Endpoint type: PUBLISHER" in out
+        assert "  Reliability: RELIABLE\n" in out and "  Durability: TRANSIENT_LOCAL\n" in out
+        out = r["info_chatter"].stdout
+        assert "  Reliability: BEST_EFFORT\n" in out and "  Durability: VOLATILE\n" in out
+        assert r["unknown"].returncode == 1 and "Unknown topic '/not_there'" in r["unknown"].stderr
 
         # hz: 1 s of simulated time between messages at 20x = 20 Hz of wall time, 1 Hz in simulated time.
-        result = run(TOPIC_SH, "hz", "/glider_1/state", "--timeout", "4", domain=domain)
-        assert result.returncode == 0, result.stderr
-        rates = [float(r) for r in re.findall(r"^average rate: ([0-9.]+)$", result.stdout, re.M)]
-        assert rates and 12 < rates[-1] < 40, result.stdout
-        assert re.search(r"\tmin: [0-9.]+s max: [0-9.]+s std dev: [0-9.]+s window: \d+", result.stdout)
-        result = run(TOPIC_SH, "hz", "/glider_1/state", "--use-sim-time", "--timeout", "5", domain=domain)
-        assert result.returncode == 0, result.stderr
-        rates = [float(r) for r in re.findall(r"^average rate: ([0-9.]+)$", result.stdout, re.M)]
-        assert rates and 0.7 < rates[-1] < 1.4, result.stdout
+        r = run_all(domain, {"wall": ("hz", "/glider_1/state", "--timeout", "5"),
+                             "sim": ("hz", "/glider_1/state", "--use-sim-time", "--timeout", "6")})
+        assert r["wall"].returncode == 0, r["wall"].stderr
+        rates = [float(x) for x in re.findall(r"^average rate: ([0-9.]+)$", r["wall"].stdout, re.M)]
+        assert rates and 12 < rates[-1] < 40, r["wall"].stdout
+        assert re.search(r"\tmin: [0-9.]+s max: [0-9.]+s std dev: [0-9.]+s window: \d+", r["wall"].stdout)
+        assert r["sim"].returncode == 0, r["sim"].stderr
+        rates = [float(x) for x in re.findall(r"^average rate: ([0-9.]+)$", r["sim"].stdout, re.M)]
+        assert rates and 0.7 < rates[-1] < 1.4, r["sim"].stdout
         assert replay.proc.poll() is None, replay.output()
     finally:
         code = replay.stop()

@@ -32,10 +32,13 @@ import yaml
 
 PROG = "topic.sh"
 COMMANDS = ("list", "info", "echo", "hz")
-# Discovery of another process's endpoints takes from a few ms to about 2 s here (Fast DDS,
-# localhost; without the ros2 daemon every call discovers anew): list and info wait until the
-# graph has been still for STILL_S, or the topic is there, at most --spin-time.
-DEFAULT_SPIN_TIME_S = 3.0
+# Discovery of another process's endpoints takes from a few ms to about 2 s here, more under
+# load (Fast DDS, localhost; without the ros2 daemon every call discovers anew). info waits
+# until the topic is there and the graph has been still for STILL_S; list until LIST_MIN_S
+# have passed (each process is discovered on its own, at its own time) and the graph has been
+# still for STILL_S; both at most --spin-time.
+DEFAULT_SPIN_TIME_S = 5.0
+LIST_MIN_S = 2.5
 STILL_S = 0.5
 DEFAULT_TRUNCATE_LENGTH = 128  # as ros2 topic echo
 DEFAULT_WINDOW = 10000  # as ros2 topic hz
@@ -130,8 +133,8 @@ def build_parser() -> argparse.ArgumentParser:
     lst.add_argument("-c", "--count-topics", action="store_true", help="print only the number of topics")
     lst.add_argument("--include-hidden-topics", action="store_true", help="also the hidden topics (a '_' name part)")
     lst.add_argument("--spin-time", type=_positive_float, default=DEFAULT_SPIN_TIME_S, metavar="S",
-                     help=f"longest wait for discovery (s, default {DEFAULT_SPIN_TIME_S:g}; it ends earlier once the "
-                          "graph is still)")
+                     help=f"longest wait for discovery (s, default {DEFAULT_SPIN_TIME_S:g}); it ends after "
+                          f"{LIST_MIN_S:g} s once the graph is still")
 
     info = sub.add_parser("info", help="type, publisher and subscriber counts (ros2 topic info)", epilog=EPILOG,
                           formatter_class=fmt,
@@ -141,8 +144,8 @@ def build_parser() -> argparse.ArgumentParser:
     info.add_argument("topic", metavar="TOPIC", help="topic name, e.g. /glider_1/state")
     info.add_argument("-v", "--verbose", action="store_true", help="every publisher and subscription, with its QoS")
     info.add_argument("--spin-time", type=_positive_float, default=DEFAULT_SPIN_TIME_S, metavar="S",
-                      help=f"longest wait for discovery (s, default {DEFAULT_SPIN_TIME_S:g}; it ends earlier once the "
-                          "graph is still)")
+                      help=f"longest wait for discovery (s, default {DEFAULT_SPIN_TIME_S:g}); it ends as soon as "
+                           "the topic is there and the graph is still")
 
     echo = sub.add_parser("echo", help="print the messages (ros2 topic echo)", epilog=EPILOG, formatter_class=fmt,
                           description="Print a topic's messages in ros2 topic echo's YAML format, each followed by "
@@ -472,10 +475,9 @@ class _Session:
         return tuple(sorted((name, tuple(types), node.count_publishers(name), node.count_subscribers(name))
                             for name, types in node.get_topic_names_and_types()))
 
-    def wait_for_graph(self, limit_s: float, topic: str | None = None) -> None:
-        """Spin until the graph (topics, types, endpoint counts) has not changed for STILL_S (and,
-        with ``topic``, has that topic), at most limit_s. Before another process's topic is seen, the
-        graph holds only this node's own endpoints and counts as not yet discovered."""
+    def wait_for_graph(self, limit_s: float, topic: str | None = None, min_s: float = 0.0) -> None:
+        """Spin until the graph (topics, types, endpoint counts) has not changed for STILL_S and has
+        ``topic`` (without one: a topic of another process), not before min_s, at most limit_s."""
         start = time.monotonic()
         own = {"/parameter_events", "/rosout"}
         last, still_since = None, start
@@ -488,7 +490,7 @@ class _Session:
                 last, still_since = graph, now
             names = {entry[0] for entry in graph}
             found = (topic in names) if topic else bool(names - own)
-            if found and now - still_since >= STILL_S:
+            if found and now - still_since >= STILL_S and now - start >= min_s:
                 return
             self.spin_for(0.05)
 
@@ -532,7 +534,7 @@ def _hidden(name: str) -> bool:
 def cmd_list(args) -> int:
     session = _Session()
     try:
-        session.wait_for_graph(args.spin_time)
+        session.wait_for_graph(args.spin_time, min_s=min(LIST_MIN_S, args.spin_time))
         topics = sorted(session.node.get_topic_names_and_types())
     finally:
         session.close()
