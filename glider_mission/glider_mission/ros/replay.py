@@ -120,6 +120,17 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def say(text: str) -> None:
+    """A status line on stdout; a closed stdout (`replay.sh ... | head`) does not stop the replay."""
+    try:
+        print(text, flush=True)
+    except (BrokenPipeError, ValueError):
+        try:
+            sys.stdout = open("/dev/null", "w")  # noqa: SIM115 - lives as long as the process
+        except OSError:
+            pass
+
+
 def truncated_message(bag: str) -> str:
     return f"{bag}: truncated, run bag.sh repair {bag}"
 
@@ -255,10 +266,10 @@ class Replayer:
         clock = ("none (--no-clock)" if args.no_clock else
                  "the bag's /clock" if CLOCK_TOPIC in self.publishers else "made here from the log times")
         rate = "as fast as possible" if args.rate == 0 else f"{args.rate:g}x simulated time"
-        print(f"{PROG}: {info.directory}: {len(topics)} topics, simulated {start_ns / 1e9:.3f} .. "
-              f"{info.end_time_ns / 1e9:.3f} s; rate {rate}; clock: {clock}", flush=True)
+        say(f"{PROG}: {info.directory}: {len(topics)} topics, simulated {start_ns / 1e9:.3f} .. "
+            f"{info.end_time_ns / 1e9:.3f} s; rate {rate}; clock: {clock}")
         for name, (_, qos, type_name) in sorted(self.publishers.items()):
-            print(f"  {name} [{type_name}] {qos_text(qos)}", flush=True)
+            say(f"  {name} [{type_name}] {qos_text(qos)}")
         for name, why in sorted(self.skipped.items()):
             sys.stderr.write(f"{PROG}: not replaying {name}: {why}\n")
         try:
@@ -270,12 +281,12 @@ class Replayer:
             while True:
                 passes += 1
                 count, wall_s = self._one_pass(topics, start_ns)
-                print(f"{PROG}: pass {passes}: {count} messages in {wall_s:.2f} s wall", flush=True)
+                say(f"{PROG}: pass {passes}: {count} messages in {wall_s:.2f} s wall")
                 if not args.loop:
                     break
                 self._last_clock_ns = -1
         except _Stop:
-            print(f"{PROG}: stopped", flush=True)
+            say(f"{PROG}: stopped")
             return 0
         # Let reliable subscribers take what is still in flight before the publishers go.
         deadline = time.monotonic() + ACK_WAIT_S

@@ -523,6 +523,15 @@ class _Session:
                 signal.signal(sig, handler)
 
 
+def _stdout_gone() -> int:
+    """stdout was closed (e.g. `topic.sh echo ... | head`): send the rest to /dev/null, exit 0."""
+    try:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    except OSError:
+        pass
+    return 0
+
+
 def _within(timeout: float | None) -> str:
     return f" within {timeout:g} s" if timeout else ""
 
@@ -648,7 +657,7 @@ def cmd_echo(args) -> int:
                          f"{_within(args.timeout)}\n")
         return 1
     except BrokenPipeError:  # e.g. `topic.sh echo ... | head`
-        return 0
+        return _stdout_gone()
     finally:
         session.close()
 
@@ -697,7 +706,7 @@ def cmd_hz(args) -> int:
                          + (" (with --use-sim-time: is /clock published?)" if args.use_sim_time else "") + "\n")
         return 1
     except BrokenPipeError:
-        return 0
+        return _stdout_gone()
     finally:
         session.close()
 
