@@ -92,8 +92,12 @@ def test_run_mission_flies_over_dds_and_matches_the_inprocess_engine(ros_env, tm
     for g in (1, 2, 3):
         assert counts[f"/glider_{g}/control_command"] == 300
         assert counts[f"/glider_{g}/inbox"] == 300
-    # Per step: 3 x 2 predictions, 3 reports, 3 announcement copies.
-    assert counts["/comms/events"] == 300 * 12
+    # One event per dropped message (a drop is never silent); with 30 % loss and the zone, many.
+    from glider_mission.engine import run_mission
+    from ocean_env.scenario import load_scenario as _load
+
+    reference = run_mission(_load(scenario_file), steps=300)
+    assert counts["/comms/events"] == int((~reference.comms_events["delivered"]).sum()) > 0
     assert counts["/leader/announcement"] >= 1
     _check_bag_with_independent_readers(out / "bag", counts)
 
@@ -114,7 +118,7 @@ def _check_bag_with_independent_readers(bag, counts):
             rosbags_counts[conn.topic] = rosbags_counts.get(conn.topic, 0) + conn.msgcount
     assert rosbags_counts == counts
     in_zone = {}  # (step, glider id) -> inside a silent zone (ground truth)
-    dropped_zone, events, inbox_pairs = set(), 0, []
+    dropped_zone, dropped_any, events, inbox_pairs = set(), set(), 0, []
     mcap_file = next(pathlib.Path(bag).glob("*.mcap"))
     with open(mcap_file, "rb") as fh:
         reader = make_reader(fh, decoder_factories=[DecoderFactory()])
@@ -123,11 +127,16 @@ def _check_bag_with_independent_readers(bag, counts):
                 in_zone[(msg.step_index, msg.glider_id)] = msg.in_silent_zone
             elif channel.topic == "/comms/events":
                 events += 1
+                assert not msg.delivered
+                if msg.topic.endswith("/predicted_trajectory"):
+                    dropped_any.add((msg.message_step_index, msg.source_id, msg.destination_id))
                 if not msg.delivered and msg.reason == 1:  # REASON_SILENT_ZONE
                     dropped_zone.add((msg.message_step_index, msg.source_id, msg.destination_id))
             elif channel.topic.endswith("/inbox"):
                 inbox_pairs += [(msg.step_index, t.glider_id, msg.destination_id) for t in msg.trajectories]
     assert events == counts["/comms/events"]
+    # What was delivered (the inbox batches) plus what was dropped covers every prediction offered.
+    assert len(inbox_pairs) + sum(1 for key in dropped_any if key[1] != 0 and key[2] != 0) == 300 * 3 * 2
     assert any(in_zone.values()), "the mission entered the silent zone"
     for step, src, dst in inbox_pairs:
         assert not in_zone[(step, src)] and not in_zone[(step, dst)], (step, src, dst)

@@ -6,7 +6,8 @@ announcement), takes the true positions of step k from the simulator's ground tr
 (``/glider_<id>/state``: the physical channel depends on where the gliders really
 are), asks ``ChannelRouter`` (the same as the in-process engine's) what is delivered,
 and publishes one ``inbox`` batch per glider, one ``/leader/evaluator_inbox``, a
-``/comms/events`` message for every message (delivered or dropped, with the reason),
+``/comms/events`` message for every dropped message (with the reason; what was delivered
+is in the inbox batches),
 and finally its acknowledgement of step k on ``/simulation/ack``. Silent-zone
 blackouts are thus dropped topics, each one recorded.
 """
@@ -218,6 +219,10 @@ class CommsNode(Node):
         inbox.trajectory_delivered = [bool(v) for v in traj.delivered.ravel()]
         self.evaluator_pub.publish(inbox)
         for step, kind, src, dst, delivered, reason, distance in routing.event_rows():
+            if delivered:
+                # Deliveries are the inbox batches themselves; a drop is never silent. (One message
+                # per delivery as well cost 30 publishes per step: most of the channel's time.)
+                continue
             ev = CommsEvent(step_index=step, delivered=delivered, reason=reason, distance_m=distance,
                             message_step_index=step)
             ev.header.stamp, ev.header.frame_id = stamp, self.params.frame_id

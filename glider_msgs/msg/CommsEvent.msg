@@ -1,5 +1,7 @@
 # The fate of one inter-glider message on the simulated comms channel. Every message
-# the channel relays yields one event: a drop is an event, never silence.
+# the channel drops yields one event: a drop is never silence. (The comms channel node
+# publishes drops only; what it delivered is in the InboxBatch / EvaluatorInbox
+# messages. The in-process engine's run record keeps an event for every message.)
 
 uint8 REASON_DELIVERED=0             # delivered to the destination
 uint8 REASON_SILENT_ZONE=1           # dropped: sender or receiver inside a silent zone

@@ -182,6 +182,7 @@ def write_progress(path: str | os.PathLike, data: dict) -> None:
     import json
 
     target = pathlib.Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
     tmp = target.with_name(f".{target.name}.tmp")
     tmp.write_text(json.dumps(data), encoding="utf-8")
     os.replace(tmp, target)
