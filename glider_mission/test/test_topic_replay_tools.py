@@ -360,15 +360,18 @@ def test_echo_started_first_sees_every_message_in_order(bag, tmp_path):
     echo_out = tmp_path / "echo.out"
     with open(echo_out, "w") as out:
         echo = subprocess.Popen(["bash", str(TOPIC_SH), "echo", "/simulation/step", "--field", "step_index",
-                                 "--count", str(N), "--timeout", "60", "--qos-depth", "100"],
+                                 "--count", str(N), "--timeout", "120", "--qos-depth", "100"],
                                 stdout=out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, cwd=REPO,
                                 env=env_for(domain), start_new_session=True)
     replay = None
     try:
         time.sleep(1.0)
-        replay = Replay(tmp_path, domain, bag, "--rate", "10", "--delay", "1.5")  # no --loop: ends by itself
-        assert replay.proc.wait(timeout=60) == 0, replay.output()
-        assert echo.wait(timeout=60) == 0, echo_out.read_text()
+        # No --loop: the replay ends by itself, and its publishers (with their transient-local
+        # history) go with it, so the echo must have subscribed before: a long --delay (under
+        # load the echo's start-up and discovery took more than the 2.5 s first allowed).
+        replay = Replay(tmp_path, domain, bag, "--rate", "10", "--delay", "8")
+        assert replay.proc.wait(timeout=90) == 0, replay.output()
+        assert echo.wait(timeout=90) == 0, echo_out.read_text()
     finally:
         for proc in (echo, replay.proc if replay else None):
             if proc is not None and proc.poll() is None:
