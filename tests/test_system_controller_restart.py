@@ -56,6 +56,14 @@ def test_killed_controller_is_detected_and_a_restarted_one_rejoins(ros_env, tmp_
                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
         stdout, stderr = mission.communicate(timeout=400)
     finally:
+        # The launcher starts every node in a session of its own: if the test gave up, kill them
+        # too, or they keep stepping in this domain and disturb the tests after this one.
+        if mission.poll() is None and (out / "pids.json").is_file():
+            for pid in json.loads((out / "pids.json").read_text()).values():
+                try:
+                    os.kill(pid, signal.SIGKILL)
+                except ProcessLookupError:
+                    pass
         for proc in (mission, restarted):
             if proc is not None and proc.poll() is None:
                 os.killpg(proc.pid, signal.SIGKILL)

@@ -24,9 +24,7 @@ import sys
 from dataclasses import dataclass
 
 import numpy as np
-import rclpy
 from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
 from glider_dmpc.agent import Announcement, GliderAgent
@@ -35,6 +33,7 @@ from glider_dmpc.mission_file import load_controller_mission
 from glider_msgs.msg import (ControlCommand, GliderReport, InboxBatch, NavigationFix, PredictedTrajectory,
                              TrajectoryInput, TrajectoryState)
 from ocean_env.ros import qos, topics
+from ocean_env.ros.lifecycle import run_nodes
 from ocean_env.ros.params import check_unknown_parameters
 
 CONTROLLER_CODES = {"enhanced_dmpc": ControlCommand.CONTROLLER_ENHANCED_DMPC,
@@ -231,28 +230,10 @@ def main(argv: list[str] | None = None) -> int:
             sys.stderr.write("controller_node: --glider-ids needs a comma-separated list of ids, e.g. 1,2,3\n")
             return 2
         del args[i:i + 2]
-    rclpy.init(args=args)
-    nodes = []
-    try:
-        if glider_ids:
-            nodes = [ControllerNode(glider_id=g, namespace=f"/glider_{g}") for g in glider_ids]
-        else:
-            nodes = [ControllerNode()]
-        executor = SingleThreadedExecutor()
-        for node in nodes:
-            executor.add_node(node)
-        executor.spin()
-    except ValueError as err:
-        sys.stderr.write(f"controller_node: {err}\n")
-        return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        for node in nodes:
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return 0
+    if glider_ids:
+        return run_nodes("controller_node",
+                         lambda: [ControllerNode(glider_id=g, namespace=f"/glider_{g}") for g in glider_ids], args)
+    return run_nodes("controller_node", lambda: [ControllerNode()], args)
 
 
 if __name__ == "__main__":

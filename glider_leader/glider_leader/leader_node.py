@@ -17,15 +17,14 @@ import sys
 from dataclasses import dataclass
 
 import numpy as np
-import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
 from glider_leader.election import GliderReport, LeaderConfig
 from glider_leader.evaluator import Evaluator, ReportMessage, launch_reports
 from glider_msgs.msg import EvaluatorInbox, LeaderAnnouncement, LeaderCandidateScore, LockstepSignal
 from ocean_env.ros import qos, topics
+from ocean_env.ros.lifecycle import run_nodes
 from ocean_env.ros.params import check_unknown_parameters
 from ocean_env.ros.sim_time import stamp_of
 from ocean_env.scenario import ScenarioError, load_scenario
@@ -141,24 +140,7 @@ class LeaderNode(Node):
 
 
 def main(argv: list[str] | None = None) -> int:
-    rclpy.init(args=argv)
-    node = None
-    try:
-        node = LeaderNode()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        executor.spin()
-    except (ScenarioError, ValueError) as err:
-        sys.stderr.write(f"leader_node: {err}\n")
-        return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return 0
+    return run_nodes("leader_node", lambda: [LeaderNode()], argv, errors=(ScenarioError, ValueError))
 
 
 if __name__ == "__main__":

@@ -20,10 +20,9 @@ import sys
 from dataclasses import dataclass
 
 import numpy as np
-import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
 from glider_mission.channel import ChannelRouter
@@ -31,6 +30,7 @@ from glider_msgs.msg import (CommsEvent, EvaluatorInbox, GliderReport, GliderSta
                              LockstepSignal, PredictedTrajectory)
 from ocean_env.comms import MessageKind
 from ocean_env.ros import qos, topics
+from ocean_env.ros.lifecycle import liveliness_transition, run_nodes
 from ocean_env.ros.params import check_unknown_parameters
 from ocean_env.ros.sim_time import stamp_of
 from ocean_env.scenario import ScenarioError, load_scenario
@@ -98,7 +98,6 @@ class CommsNode(Node):
                                      qos.CONTROL_LIVELY)
         self.create_subscription(LeaderAnnouncement, topics.LEADER_ANNOUNCEMENT, self._on_announcement, qos.LATCHED)
         self.create_subscription(LockstepSignal, topics.ACK, self._on_ack, qos.CONTROL)
-        from rclpy.clock import Clock, ClockType
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         self._last_progress = self._wall.now()
         self.create_timer(5.0, self._report_stall, clock=self._wall)
@@ -159,12 +158,8 @@ class CommsNode(Node):
             self._try_route()
 
     def _on_liveliness(self, i: int, status) -> None:
-        # Transitions only (see the simulator node): alive -> not alive with none left, or a new alive writer.
-        if int(status.not_alive_count_change) > 0 and int(status.alive_count) == 0:
-            alive = False
-        elif int(status.alive_count_change) > 0 and int(status.alive_count) > 0:
-            alive = True
-        else:
+        alive = liveliness_transition(status)
+        if alive is None:
             return
         if alive != bool(self._alive[i]):
             self._alive[i] = alive
@@ -241,24 +236,7 @@ class CommsNode(Node):
 
 
 def main(argv: list[str] | None = None) -> int:
-    rclpy.init(args=argv)
-    node = None
-    try:
-        node = CommsNode()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        executor.spin()
-    except (ScenarioError, ValueError) as err:
-        sys.stderr.write(f"comms_node: {err}\n")
-        return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return 0
+    return run_nodes("comms_node", lambda: [CommsNode()], argv, errors=(ScenarioError, ValueError))
 
 
 if __name__ == "__main__":

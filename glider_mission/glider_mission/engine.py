@@ -27,7 +27,6 @@ draws are the comms model's, keyed by (seed, step, kind, sender, receiver).
 from __future__ import annotations
 
 import dataclasses
-import math
 import sys
 import time
 from dataclasses import dataclass, field
@@ -58,7 +57,6 @@ class StepLog:
     n_gliders: int
     horizon_points: int
     arrays: dict = field(default_factory=dict)
-    comms: list = field(default_factory=list)
     evaluations: list = field(default_factory=list)
 
     def __post_init__(self) -> None:
@@ -301,13 +299,3 @@ class ProgressBar:
         if done == total:
             self.stream.write("\n")
         self.stream.flush()
-
-
-def mode_names() -> dict[int, str]:
-    """Mode code -> name (the record stores codes)."""
-    return {int(m): m.name for m in Mode}
-
-
-def finite_or_none(value: float) -> float | None:
-    """JSON-safe number: None for NaN or infinity."""
-    return float(value) if value is not None and math.isfinite(value) else None

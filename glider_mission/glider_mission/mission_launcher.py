@@ -24,28 +24,11 @@ import time
 
 import numpy as np
 
+from glider_mission.cli import Parser, int_at_least, resolve_scenario
+
 CONTROLLER_CHOICES = ("dmpc", "mpc", "adrc")
 STATE_COLUMNS = ("state/x_m", "state/y_m", "state/heading_rad", "state/speed_mps", "state/depth_m",
                  "state/energy_j")
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str):
-        self.print_usage(sys.stderr)
-        sys.stderr.write(f"{self.prog}: error: {message} (allowed: the options of --help)\n")
-        raise SystemExit(2)
-
-
-def _int_at_least(name: str, low: int):
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} {text!r}: must be an integer >= {low}") from None
-        if value < low:
-            raise argparse.ArgumentTypeError(f"{name} {text!r}: must be an integer >= {low}")
-        return value
-    return parse
 
 
 def _positive_float(name: str):
@@ -61,7 +44,7 @@ def _positive_float(name: str):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="run_mission.sh", description="Fly a mission as a distributed ROS 2 system (one process "
+    p = Parser(prog="run_mission.sh", description="Fly a mission as a distributed ROS 2 system (one process "
                 "per node, lockstep simulated time).",
                 epilog="Exit status: 0 mission flown; 1 a node failed or the mission did not complete; "
                        "2 bad argument or bad scenario file.")
@@ -69,10 +52,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="scenario file or shipped name (default: default)")
     p.add_argument("--controller", choices=CONTROLLER_CHOICES, default=None,
                    help="controller of every glider (default: the scenario's)")
-    p.add_argument("--seed", type=_int_at_least("--seed", 0), default=None, help="seed (default: the scenario's)")
-    p.add_argument("--gliders", type=_int_at_least("--gliders", 1), default=None,
+    p.add_argument("--seed", type=int_at_least("--seed", 0), default=None, help="seed (default: the scenario's)")
+    p.add_argument("--gliders", type=int_at_least("--gliders", 1), default=None,
                    help="number of gliders (default: the scenario's formation.glider_count)")
-    p.add_argument("--steps", type=_int_at_least("--steps", 1), default=None,
+    p.add_argument("--steps", type=int_at_least("--steps", 1), default=None,
                    help="fly only the first N steps (default: the whole mission)")
     p.add_argument("--out", default=None, metavar="DIR",
                    help="run directory (default: runs/mission/<scenario>-<controller>-seed<seed>)")
@@ -80,7 +63,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="wall-clock time a step waits for every command (default 30)")
     p.add_argument("--startup-timeout-s", type=_positive_float("--startup-timeout-s"), default=60.0,
                    help="wall-clock time to wait for every node before step 0 (default 60)")
-    p.add_argument("--gliders-per-process", type=_int_at_least("--gliders-per-process", 1), default=1,
+    p.add_argument("--gliders-per-process", type=int_at_least("--gliders-per-process", 1), default=1,
                    help="controller nodes hosted by one process (default 1)")
     p.add_argument("--compare-inprocess", action="store_true",
                    help="also fly the mission in-process and print the largest trajectory difference")
@@ -150,6 +133,10 @@ def _stop(procs: dict, grace_s: float = 5.0) -> dict:
     return {name: p.returncode for name, p in procs.items()}
 
 
+def _raise_interrupt(_signum, _frame):
+    raise KeyboardInterrupt
+
+
 def _read_json(path: pathlib.Path):
     try:
         return json.loads(path.read_text(encoding="utf-8"))
@@ -186,11 +173,10 @@ def main(argv: list[str] | None = None) -> int:
     except SystemExit as exc:
         return int(exc.code or 0)
     from glider_mission.engine import scenario_for_run
-    from glider_mission.run_inprocess import _resolve_scenario
     from ocean_env.scenario import ScenarioError, dump_scenario
 
     try:
-        scenario = scenario_for_run(_resolve_scenario(args.scenario), args.controller, args.seed)
+        scenario = scenario_for_run(resolve_scenario(args.scenario), args.controller, args.seed)
         if args.gliders is not None:
             from ocean_env.scenario import scenario_from_mapping
 
@@ -237,6 +223,9 @@ def main(argv: list[str] | None = None) -> int:
     print(f"[run_mission] {scenario.name}, {controller}, seed {scenario.seed}, {scenario.formation.glider_count} "
           f"gliders, {steps} steps; ROS_DOMAIN_ID {os.environ.get('ROS_DOMAIN_ID', '0')}; run directory {out}",
           flush=True)
+    # SIGTERM (a supervisor, a test's timeout) stops the nodes like Ctrl-C does: every node runs in a
+    # session of its own and would otherwise outlive the launcher.
+    signal.signal(signal.SIGTERM, _raise_interrupt)
     procs: dict[str, subprocess.Popen] = {}
     recorder: dict[str, subprocess.Popen] = {}
     start = time.monotonic()
@@ -277,7 +266,7 @@ def main(argv: list[str] | None = None) -> int:
             failure_after = f"controller process(es) {', '.join(sorted(lost))} died during the mission"
         bar.update(final=True)
     except KeyboardInterrupt:
-        failure = "interrupted (Ctrl-C): every node stopped"
+        failure = "interrupted (Ctrl-C or SIGTERM): every node stopped"
     finally:
         codes = _stop(procs)
         # The recorder last: it takes what DDS still holds, then closes the bag (metadata.yaml).

@@ -12,6 +12,8 @@ import pathlib
 import sys
 import time
 
+from glider_mission.cli import Parser, int_at_least, resolve_scenario
+
 USAGE_EPILOG = """\
 SCENARIO is a scenario YAML file or the name of a shipped scenario (default, weak,
 moderate, strong, extreme; `bringup_scripts/scenario.sh default-path NAME`).
@@ -21,51 +23,22 @@ Exit status: 0 done; 2 bad argument or bad scenario file; 1 the run failed.
 CONTROLLER_LABELS = {"dmpc": "enhanced_dmpc", "mpc": "conventional_mpc", "adrc": "adrc"}
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str):  # argparse exits 2 already; keep its message, add the hint
-        self.print_usage(sys.stderr)
-        sys.stderr.write(f"{self.prog}: error: {message} (allowed: the options of --help)\n")
-        raise SystemExit(2)
-
-
-def _positive_int(name: str):
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} {text!r}: must be an integer") from None
-        if value < 0 if name == "--seed" else value < 1:
-            allowed = ">= 0" if name == "--seed" else ">= 1"
-            raise argparse.ArgumentTypeError(f"{name} {text!r}: must be an integer {allowed}")
-        return value
-    return parse
-
-
 def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="run_inprocess.sh", description=__doc__.split("\n\n")[0], epilog=USAGE_EPILOG,
+    p = Parser(prog="run_inprocess.sh", description=__doc__.split("\n\n")[0], epilog=USAGE_EPILOG,
                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("scenario", nargs="?", default="default", metavar="SCENARIO",
                    help="scenario file or shipped name (default: default)")
     p.add_argument("--controller", choices=sorted(CONTROLLER_LABELS), default=None,
                    help="controller flying every glider (default: the scenario's controller.type)")
-    p.add_argument("--seed", type=_positive_int("--seed"), default=None,
+    p.add_argument("--seed", type=int_at_least("--seed", 0), default=None,
                    help="seed of the run (current preset draw, comms loss); default: the scenario's")
     p.add_argument("--out", default=None, metavar="DIR",
                    help="record directory (default: runs/inprocess/<scenario>-<controller>-seed<seed>)")
-    p.add_argument("--steps", type=_positive_int("--steps"), default=None,
+    p.add_argument("--steps", type=int_at_least("--steps", 1), default=None,
                    help="fly only the first N steps (default: the whole mission)")
     p.add_argument("--json", action="store_true", help="one JSON object on the last line of stdout")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
-
-
-def _resolve_scenario(arg: str):
-    from ocean_env.scenario import default_scenario_path, load_scenario, scenario_names
-
-    path = pathlib.Path(arg)
-    if not path.exists() and arg in scenario_names():
-        path = default_scenario_path(arg)
-    return load_scenario(path)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -77,7 +50,7 @@ def main(argv: list[str] | None = None) -> int:
     from ocean_env.scenario import ScenarioError
 
     try:
-        base = _resolve_scenario(args.scenario)
+        base = resolve_scenario(args.scenario)
     except ScenarioError as err:
         sys.stderr.write(f"run_inprocess.sh: scenario error: {err}\n")
         return 2

@@ -24,17 +24,16 @@ import sys
 from dataclasses import dataclass
 
 import numpy as np
-import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from glider_msgs.msg import ControlCommand, GliderState, LeaderAnnouncement, LockstepSignal, NavigationFix
 from glider_plant.simulator import FleetSimulator, OfferedCommand, leader_series, write_progress
 from ocean_env.ros import qos, topics
+from ocean_env.ros.lifecycle import liveliness_transition, run_nodes
 from ocean_env.ros.params import check_unknown_parameters
 from ocean_env.ros.sim_time import stamp_of
 from ocean_env.scenario import ScenarioError, load_scenario
@@ -258,15 +257,8 @@ class SimulatorNode(Node):
         self._maybe_advance()
 
     def _on_liveliness(self, i: int, status) -> None:
-        # Only a real transition counts: at start-up Fast DDS may report alive_count 0 for a
-        # writer that has matched but not yet asserted its liveliness (seen: a controller marked
-        # dead at step 0 while it was running). Dead = an alive writer became not alive, with
-        # none left alive; alive again = an alive writer appeared.
-        if int(status.not_alive_count_change) > 0 and int(status.alive_count) == 0:
-            alive = False
-        elif int(status.alive_count_change) > 0 and int(status.alive_count) > 0:
-            alive = True
-        else:
+        alive = liveliness_transition(status)
+        if alive is None:
             return
         if alive == self._alive[i]:
             return
@@ -328,28 +320,15 @@ class SimulatorNode(Node):
 
 
 def main(argv: list[str] | None = None) -> int:
-    rclpy.init(args=argv)
-    node = None
-    try:
-        node = SimulatorNode()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        while rclpy.ok() and not node.done:
-            executor.spin_once(timeout_sec=0.1)
-        # Let the last messages go out before the participant disappears.
-        for _ in range(5):
-            executor.spin_once(timeout_sec=0.02)
-        return node.exit_code
-    except (ScenarioError, ValueError) as err:
-        sys.stderr.write(f"simulator_node: {err}\n")
-        return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        return 130
-    finally:
-        if node is not None:
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+    holder: list[SimulatorNode] = []
+
+    def make() -> list[SimulatorNode]:
+        holder.append(SimulatorNode())
+        return holder
+
+    status = run_nodes("simulator_node", make, argv, until=lambda: holder[0].done,
+                       errors=(ScenarioError, ValueError))
+    return status if status != 0 or not holder else holder[0].exit_code
 
 
 if __name__ == "__main__":
