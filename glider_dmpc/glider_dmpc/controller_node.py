@@ -148,7 +148,19 @@ class ControllerNode(Node):
             k = self._next_step
             fix = self._fixes.get(k)
             if fix is None or (k > self._first_step and (k - 1) not in self._inboxes):
-                return
+                # Each stream arrives in order: once a later fix (or a later inbox) is here, the one
+                # missing will never come (a restart whose replayed histories do not line up). Start
+                # again from the newest fix instead of waiting for ever. Never happens in a run
+                # without restarts: there every step's messages all arrive.
+                fix_gone = fix is None and any(s > k for s in self._fixes)
+                inbox_gone = fix is not None and any(s >= k for s in self._inboxes)
+                if not (fix_gone or inbox_gone):
+                    return
+                newest = max(self._fixes)
+                self._fixes = {newest: self._fixes[newest]}
+                self._inboxes = {s: b for s, b in self._inboxes.items() if s >= newest - 1}
+                self._next_step = self._first_step = newest
+                continue
             if k > self._first_step:
                 batch = self._inboxes.pop(k - 1)
                 for traj in batch.trajectories:
