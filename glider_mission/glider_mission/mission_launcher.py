@@ -85,7 +85,9 @@ def _recorder_params(scenario, bag_dir: pathlib.Path) -> str:
             "git_revision": git_revision(), "package_versions": json.dumps(package_versions(), sort_keys=True),
             "scenario_yaml": dump_scenario(scenario)}
     return yaml.safe_dump({"/**": {"ros__parameters": {"output_dir": str(bag_dir), "use_sim_time": True,
-                                                        "metadata_json": json.dumps(meta, sort_keys=True)}}})
+                                                        "metadata_json": json.dumps(meta, sort_keys=True),
+                                                        # Subscribe at once: the simulator waits for it.
+                                                        "wait_for_clock": False}}})
 
 
 def _node_commands(args, scenario, scenario_path: pathlib.Path, out: pathlib.Path,

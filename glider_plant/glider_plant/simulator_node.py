@@ -162,8 +162,19 @@ class SimulatorNode(Node):
             missing.append(f"comms channel or leader evaluator ({ack_publishers} publisher(s) on {topics.ACK})")
         if self.params.expect_leader and self.step_pub.get_subscription_count() < 1:
             missing.append(f"leader evaluator (no subscriber on {topics.STEP})")
-        if self.params.expect_recorder and self.clock_pub.get_subscription_count() < 1:
-            missing.append(f"recorder (no subscriber on {topics.CLOCK})")
+        if self.params.expect_recorder:
+            # The recorder must be on every stream before step 0, or a fast mission outruns it
+            # (seen: 252 of 300 commands in the bag on a fresh clone).
+            if self.clock_pub.get_subscription_count() < 1:
+                missing.append(f"recorder (no subscriber on {topics.CLOCK})")
+            for pub in self.fix_pubs + self.state_pubs:
+                if pub.get_subscription_count() < 2:
+                    missing.append(f"recorder (not yet on {pub.topic_name})")
+                    break
+            for sub in self.command_subs:
+                if self.count_subscribers(sub.topic_name) < 2:
+                    missing.append(f"recorder (not yet on {sub.topic_name})")
+                    break
         return missing
 
     def _on_timer(self) -> None:
