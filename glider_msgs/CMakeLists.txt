@@ -12,8 +12,6 @@ set(msg_files
   "msg/GliderState.msg"
   "msg/NavigationFix.msg"
   "msg/ControlCommand.msg"
-  "msg/TrajectoryState.msg"
-  "msg/TrajectoryInput.msg"
   "msg/PredictedTrajectory.msg"
   "msg/LeaderCandidateScore.msg"
   "msg/LeaderAnnouncement.msg"

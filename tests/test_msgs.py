@@ -50,12 +50,22 @@ def test_samples_fill_every_field_and_difference_is_found(ros_env):
     b = interface_check.make_sample(PredictedTrajectory, np.random.default_rng(1))
     c = interface_check.make_sample(PredictedTrajectory, np.random.default_rng(2))
     assert a == b and a != c
-    assert len(a.states) >= 1 and len(a.inputs) >= 1
+    assert len(a.x_m) >= 1 and len(a.pitch_cmd_rad) >= 1
     assert interface_check.first_difference(a, b) is None
 
-    b.states[-1].heading_rad = np.nextafter(b.states[-1].heading_rad, np.inf)
+    b.heading_rad[-1] = np.nextafter(b.heading_rad[-1], np.inf)
+    n = len(a.heading_rad)
     assert interface_check.first_difference(a, b) == (
-        f"states[{len(a.states) - 1}].heading_rad ({a.states[-1].heading_rad!r} != {b.states[-1].heading_rad!r})")
+        f"heading_rad[{n - 1}] ({a.heading_rad[-1]!r} != {b.heading_rad[-1]!r})")
+
+    # A one-ulp change inside an element of a nested sequence of sub-messages.
+    ann_a = interface_check.make_sample(LeaderAnnouncement, np.random.default_rng(4))
+    ann_b = interface_check.make_sample(LeaderAnnouncement, np.random.default_rng(4))
+    assert len(ann_a.candidates) >= 1
+    ann_b.candidates[-1].score = np.nextafter(ann_b.candidates[-1].score, np.inf)
+    last = len(ann_a.candidates) - 1
+    assert interface_check.first_difference(ann_a, ann_b) == (
+        f"candidates[{last}].score ({ann_a.candidates[-1].score!r} != {ann_b.candidates[-1].score!r})")
 
     ann = interface_check.make_sample(LeaderAnnouncement, np.random.default_rng(3))
     other = interface_check.make_sample(LeaderAnnouncement, np.random.default_rng(3))
@@ -98,7 +108,9 @@ REQUIRED = {
                     "battery_fraction", "in_silent_zone", "current_mps"},
     "ControlCommand": {"step_index", "pitch_cmd_rad", "buoyancy_cmd_ml", "mode", "rui", "weight_scale_eta",
                        "solver_status", "solve_time_s", "incarnation"},
-    "PredictedTrajectory": {"glider_id", "step_index", "states", "inputs"},
+    # Issue 2's "states" and "inputs", one float64[] per field since issue 6 (speed, docs/ros.md).
+    "PredictedTrajectory": {"glider_id", "step_index", "x_m", "y_m", "heading_rad", "speed_through_water_mps",
+                            "pitch_cmd_rad", "buoyancy_cmd_ml"},
     "LeaderAnnouncement": {"leader_id", "previous_leader_id", "switch_start_time", "candidates"},
     "LeaderCandidateScore": {"glider_id", "energy_fraction", "position_match", "comm_quality", "score",
                              "eligible"},

@@ -7,28 +7,11 @@ import json
 import os
 import signal
 import subprocess
-import time
 
 import numpy as np
-from testing_helpers import REPO
+from testing_helpers import REPO, kill_mission, mission_progress, wait_for
 
 SCRIPTS = REPO / "bringup_scripts"
-
-
-def _progress(out):
-    try:
-        return json.loads((out / "progress.json").read_text())["step"]
-    except (OSError, ValueError, KeyError):
-        return -1
-
-
-def _wait(predicate, timeout_s, what):
-    end = time.monotonic() + timeout_s
-    while time.monotonic() < end:
-        if predicate():
-            return
-        time.sleep(0.2)
-    raise AssertionError(f"timed out waiting for {what}")
 
 
 def test_killed_controller_is_detected_and_a_restarted_one_rejoins(ros_env, tmp_path):
@@ -45,31 +28,19 @@ def test_killed_controller_is_detected_and_a_restarted_one_rejoins(ros_env, tmp_
                                start_new_session=True)
     restarted = None
     try:
-        _wait(lambda: _progress(out) >= 100, 180, "the mission to reach step 100")
+        wait_for(lambda: mission_progress(out) >= 100, 180, "the mission to reach step 100")
         pids = json.loads((out / "pids.json").read_text())
         os.kill(pids["controller_2"], signal.SIGKILL)
-        killed_at = _progress(out)
+        killed_at = mission_progress(out)
         # The simulator keeps stepping without it (liveliness lease 2 s, no 30 s deadline waits).
-        _wait(lambda: _progress(out) >= killed_at + 100, 60, "the mission to go on without controller 2")
+        wait_for(lambda: mission_progress(out) >= killed_at + 100, 60, "the mission to go on without controller 2")
         restarted = subprocess.Popen(["bash", str(SCRIPTS / "run_node.sh"), "controller", "--glider-id", "2",
                                       "--mission", str(out / "controller_mission.yaml")], env=ros_env,
                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
         stdout, stderr = mission.communicate(timeout=400)
     finally:
-        # The launcher starts every node in a session of its own: if the test gave up, kill them
-        # too, or they keep stepping in this domain and disturb the tests after this one.
-        if mission.poll() is None and (out / "pids.json").is_file():
-            for pid in json.loads((out / "pids.json").read_text()).values():
-                try:
-                    os.kill(pid, signal.SIGKILL)
-                except ProcessLookupError:
-                    pass
-        for proc in (mission, restarted):
-            if proc is not None and proc.poll() is None:
-                os.killpg(proc.pid, signal.SIGKILL)
-                proc.wait()
-        if restarted is not None and restarted.poll() is None:
-            os.killpg(restarted.pid, signal.SIGKILL)
+        if mission.poll() is None:
+            kill_mission(out, mission, restarted)
     if restarted is not None and restarted.poll() is None:
         os.killpg(restarted.pid, signal.SIGINT)
         restarted.wait(timeout=10)

@@ -18,6 +18,7 @@ never the scenario, which holds the true ocean.
 
 from __future__ import annotations
 
+import array
 import math
 import os
 import sys
@@ -25,15 +26,13 @@ from dataclasses import dataclass
 
 import numpy as np
 from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
-from rclpy.node import Node
 
 from glider_dmpc.agent import Announcement, GliderAgent
 from glider_dmpc.controller import OwnFix, SharedTrajectory
 from glider_dmpc.mission_file import load_controller_mission
-from glider_msgs.msg import (ControlCommand, GliderReport, InboxBatch, NavigationFix, PredictedTrajectory,
-                             TrajectoryInput, TrajectoryState)
+from glider_msgs.msg import ControlCommand, GliderReport, InboxBatch, NavigationFix, PredictedTrajectory
 from ocean_env.ros import qos, topics
-from ocean_env.ros.lifecycle import run_nodes
+from ocean_env.ros.lifecycle import LockstepNode, run_nodes
 from ocean_env.ros.params import check_unknown_parameters
 
 CONTROLLER_CODES = {"enhanced_dmpc": ControlCommand.CONTROLLER_ENHANCED_DMPC,
@@ -68,7 +67,7 @@ def _descriptor(description: str, read_only: bool = True, integer_range=None) ->
 
 
 def shared_trajectory(msg: PredictedTrajectory) -> SharedTrajectory:
-    positions = np.array([[s.x_m, s.y_m] for s in msg.states], dtype=float)
+    positions = np.column_stack((np.asarray(msg.x_m, dtype=float), np.asarray(msg.y_m, dtype=float)))
     return SharedTrajectory(glider_index=int(msg.glider_id) - 1, step_index=int(msg.step_index),
                             positions_m=positions, dt_s=float(msg.dt_s))
 
@@ -82,7 +81,7 @@ def announcement(msg, dt_s: float) -> Announcement:
                         switch_start_step=int(msg.step_index) if msg.switched else -1, alpha=alpha)
 
 
-class ControllerNode(Node):
+class ControllerNode(LockstepNode):
     """One glider's controller (see the module docstring)."""
 
     def __init__(self, glider_id: int | None = None, namespace: str | None = None) -> None:
@@ -189,9 +188,10 @@ class ControllerNode(Node):
         traj.leader_id = result.believed_leader + 1
         traj.is_leader = result.believed_leader == self.index
         traj.dt_s = self.dt_s
-        traj.states = [TrajectoryState(x_m=float(p[0]), y_m=float(p[1]), heading_rad=0.0,
-                                       speed_through_water_mps=0.0) for p in out.predicted_positions_m]
-        traj.inputs = [TrajectoryInput() for _ in range(len(traj.states) - 1)]
+        # array.array('d') is what rclpy stores a float64[] as: assigned without a per-element check.
+        positions = np.ascontiguousarray(out.predicted_positions_m, dtype=float)
+        traj.x_m = array.array("d", positions[:, 0].tobytes())
+        traj.y_m = array.array("d", positions[:, 1].tobytes())
         report = GliderReport()
         report.header.stamp = header_stamp
         report.header.frame_id = self.params.frame_id

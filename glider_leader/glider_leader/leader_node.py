@@ -18,13 +18,12 @@ from dataclasses import dataclass
 
 import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.node import Node
 
 from glider_leader.election import GliderReport, LeaderConfig
 from glider_leader.evaluator import Evaluator, ReportMessage, launch_reports
 from glider_msgs.msg import EvaluatorInbox, LeaderAnnouncement, LeaderCandidateScore, LockstepSignal
 from ocean_env.ros import qos, topics
-from ocean_env.ros.lifecycle import run_nodes
+from ocean_env.ros.lifecycle import LockstepNode, run_nodes
 from ocean_env.ros.params import check_unknown_parameters
 from ocean_env.ros.sim_time import stamp_of
 from ocean_env.scenario import ScenarioError, load_scenario
@@ -68,7 +67,7 @@ def announcement_message(ev, config: LeaderConfig, t_s: float, frame_id: str) ->
     return msg
 
 
-class LeaderNode(Node):
+class LeaderNode(LockstepNode):
     """See the module docstring."""
 
     def __init__(self) -> None:

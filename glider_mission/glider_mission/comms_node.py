@@ -23,14 +23,13 @@ import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
-from rclpy.node import Node
 
 from glider_mission.channel import ChannelRouter
 from glider_msgs.msg import (CommsEvent, EvaluatorInbox, GliderReport, GliderState, InboxBatch, LeaderAnnouncement,
                              LockstepSignal, PredictedTrajectory)
 from ocean_env.comms import MessageKind
 from ocean_env.ros import qos, topics
-from ocean_env.ros.lifecycle import liveliness_transition, run_nodes
+from ocean_env.ros.lifecycle import liveliness_transition, LockstepNode, run_nodes
 from ocean_env.ros.params import check_unknown_parameters
 from ocean_env.ros.sim_time import stamp_of
 from ocean_env.scenario import ScenarioError, load_scenario
@@ -57,7 +56,7 @@ class _Step:
         self.leader_ack: LockstepSignal | None = None
 
 
-class CommsNode(Node):
+class CommsNode(LockstepNode):
     """See the module docstring."""
 
     def __init__(self) -> None:
@@ -93,7 +92,8 @@ class CommsNode(Node):
             self.create_subscription(
                 PredictedTrajectory, topics.glider_topic(i, topics.PREDICTED_TRAJECTORY), self._on_trajectory,
                 qos.CONTROL_LIVELY,
-                event_callbacks=SubscriptionEventCallbacks(liveliness=functools.partial(self._on_liveliness, i)))
+                event_callbacks=SubscriptionEventCallbacks(liveliness=functools.partial(self._on_liveliness, i),
+                                                       use_default_callbacks=False))
             self.create_subscription(GliderReport, topics.glider_topic(i, topics.REPORT), self._on_report,
                                      qos.CONTROL_LIVELY)
         self.create_subscription(LeaderAnnouncement, topics.LEADER_ANNOUNCEMENT, self._on_announcement, qos.LATCHED)

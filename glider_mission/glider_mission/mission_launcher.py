@@ -139,6 +139,24 @@ def _raise_interrupt(_signum, _frame):
     raise KeyboardInterrupt
 
 
+def _die_with_launcher(launcher_pid: int):
+    """preexec_fn: the node gets SIGTERM when the launcher dies, even by SIGKILL (Linux prctl).
+
+    Every node runs in a session of its own (so that Ctrl-C reaches the launcher only, which
+    then stops the nodes in order); without this a killed launcher would leave them running.
+    SIGTERM, not SIGKILL: the nodes shut down as on Ctrl-C and the recorder closes its bag.
+    """
+    def set_parent_death_signal() -> None:
+        import ctypes
+
+        pr_set_pdeathsig = 1
+        ctypes.CDLL(None, use_errno=True).prctl(pr_set_pdeathsig, int(signal.SIGTERM), 0, 0, 0)
+        if os.getppid() != launcher_pid:  # the launcher died before prctl took effect
+            os.kill(os.getpid(), signal.SIGTERM)
+
+    return set_parent_death_signal
+
+
 def _read_json(path: pathlib.Path):
     try:
         return json.loads(path.read_text(encoding="utf-8"))
@@ -230,6 +248,9 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, _raise_interrupt)
     procs: dict[str, subprocess.Popen] = {}
     recorder: dict[str, subprocess.Popen] = {}
+    from glider_mission.shm_cleanup import fastdds_entries, remove_stale_segments
+
+    shm_before = fastdds_entries()
     start = time.monotonic()
     failure = None
     failure_after = None  # a controller lost mid-run: reported, but the mission goes on
@@ -240,11 +261,13 @@ def main(argv: list[str] | None = None) -> int:
             log = open(out / "logs" / "recorder.log", "wb")
             recorder["recorder"] = subprocess.Popen(
                 [sys.executable, "-m", "glider_mission.recorder_node", "--ros-args", "--params-file", str(params)],
-                stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+                stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
+                preexec_fn=_die_with_launcher(os.getpid()))
             log.close()
         for name, cmd in _node_commands(args, scenario, scenario_path, out, expect_recorder=not args.no_bag):
             log = open(out / "logs" / f"{name}.log", "wb")
-            procs[name] = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+            procs[name] = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
+                                           preexec_fn=_die_with_launcher(os.getpid()))
             log.close()
         (out / "pids.json").write_text(json.dumps({n: p.pid for n, p in {**recorder, **procs}.items()}),
                                        encoding="utf-8")
@@ -273,6 +296,12 @@ def main(argv: list[str] | None = None) -> int:
         codes = _stop(procs)
         # The recorder last: it takes what DDS still holds, then closes the bag (metadata.yaml).
         codes.update(_stop(recorder))
+        # A node killed (by us after the grace time, or by anyone) leaves its Fast DDS segments in
+        # /dev/shm; remove those of this run whose owner is gone (never another live process's).
+        shm_removed = remove_stale_segments(fastdds_entries() - shm_before)
+        if shm_removed:
+            sys.stderr.write(f"[run_mission] removed {len(shm_removed)} shared-memory file(s) left by dead "
+                             f"node(s) of this run\n")
     wall = time.monotonic() - start
     if failure is None and recorder and codes.get("recorder") != 0:
         failure = f"the recorder exited with status {codes.get('recorder')} (see {out / 'logs' / 'recorder.log'})"
@@ -301,7 +330,8 @@ def main(argv: list[str] | None = None) -> int:
                "steps": int(steps), "wall_s": wall, "record": str(out), "simulator_log": str(log_path),
                "real_time_factor": progress.get("real_time_factor"),
                "deadline_misses": int(sim_log["sim/deadline_missed"].sum()),
-               "dormant_substitutions": substituted, "indicators": ind_json}
+               "dormant_substitutions": substituted, "shm_files_removed": len(shm_removed),
+               "indicators": ind_json}
     print(f"[run_mission] mission flown in {wall:.1f} s wall (lockstep {progress.get('wall_s', float('nan')):.1f} s, "
           f"real-time factor {progress.get('real_time_factor') or float('nan'):.0f}); deadline misses "
           f"{summary['deadline_misses']}; dormant substitutions {substituted}; log {log_path}")

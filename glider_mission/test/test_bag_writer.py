@@ -76,18 +76,21 @@ def same_value(expected, decoded, path="") -> str | None:
 # -- schema ------------------------------------------------------------------------------
 
 def test_definition_is_rosbag2_concatenation():
-    text = message_definition("glider_msgs/msg/PredictedTrajectory")
-    own = msg_file("glider_msgs/msg/PredictedTrajectory").read_text()
+    text = message_definition("glider_msgs/msg/InboxBatch")
+    own = msg_file("glider_msgs/msg/InboxBatch").read_text()
     assert text.startswith(own)
     blocks = text[len(own):].split(f"\n{DELIMITER}\n")
     assert blocks[0] == ""
     names = [b.split("\n", 1)[0] for b in blocks[1:]]
-    # Depth first, sorted, each dependency once; names as the .msg files write them.
-    assert names == ["MSG: glider_msgs/TrajectoryInput", "MSG: glider_msgs/TrajectoryState",
-                     "MSG: std_msgs/Header", "MSG: builtin_interfaces/Time"]
-    for block, name in zip(blocks[1:], ["glider_msgs/msg/TrajectoryInput", "glider_msgs/msg/TrajectoryState",
-                                        "std_msgs/msg/Header", "builtin_interfaces/msg/Time"]):
-        assert block.split("\n", 1)[1] == msg_file(name).read_text()
+    # Depth first, each level sorted, each dependency once; names as the .msg files write
+    # them. InboxBatch uses {LeaderAnnouncement, PredictedTrajectory, Header}; LeaderAnnouncement
+    # uses {Time, Point, LeaderCandidateScore, Header}; PredictedTrajectory only Header (seen).
+    expected = ["glider_msgs/LeaderAnnouncement", "builtin_interfaces/Time", "geometry_msgs/Point",
+                "glider_msgs/LeaderCandidateScore", "std_msgs/Header", "glider_msgs/PredictedTrajectory"]
+    assert names == ["MSG: " + n for n in expected]
+    for block, name in zip(blocks[1:], expected):
+        pkg, typ = name.split("/")
+        assert block.split("\n", 1)[1] == msg_file(f"{pkg}/msg/{typ}").read_text()
 
 
 def test_dependencies_as_rosbag2_parses_them():

@@ -2,7 +2,8 @@
 
 A small bag is written with the core BagWriter (glider_msgs messages serialised by rclpy);
 replay.sh republishes it and topic.sh list/info/echo/hz look at what it publishes. Every DDS
-test runs in a ROS_DOMAIN_ID of its own (80..89) and kills what it started in a finally.
+test runs in a ROS_DOMAIN_ID of its own (locked from test.sh's pool, bringup_scripts/lib/
+ros_domains.py) and kills what it started in a finally.
 Also: the echo YAML format, the rate statistics and the QoS choices in process, and
 help, bad arguments (exit 2), a missing bag (2) and a truncated bag (3) without DDS.
 """
@@ -15,21 +16,21 @@ import re
 import shutil
 import signal
 import subprocess
+import sys
 import time
 
 import pytest
+import rclpy  # noqa: F401 - a missing ROS install must fail these tests, not skip them
+from glider_msgs.msg import GliderState, LockstepSignal
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import serialize_message
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64MultiArray, String
 
-rclpy = pytest.importorskip("rclpy")
-from glider_msgs.msg import GliderState, LockstepSignal  # noqa: E402
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
-from rclpy.serialization import serialize_message  # noqa: E402
-from rosgraph_msgs.msg import Clock  # noqa: E402
-from std_msgs.msg import Float64MultiArray, String  # noqa: E402
-
-from glider_mission.bag.schema import message_definition  # noqa: E402
-from glider_mission.bag.writer import BagWriter, offered_qos_profiles_yaml, qos_profile_dict  # noqa: E402
-from glider_mission.ros.replay import replay_qos, select_topics  # noqa: E402
-from glider_mission.ros.topic_tool import RateMeter, check_field, choose_qos, format_echo, format_hz  # noqa: E402
+from glider_mission.bag.schema import message_definition
+from glider_mission.bag.writer import BagWriter, offered_qos_profiles_yaml, qos_profile_dict
+from glider_mission.ros.replay import replay_qos, select_topics
+from glider_mission.ros.topic_tool import RateMeter, check_field, choose_qos, format_echo, format_hz
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
 TOPIC_SH = REPO / "bringup_scripts" / "topic.sh"
@@ -80,6 +81,18 @@ def bag(tmp_path_factory) -> pathlib.Path:
 @pytest.fixture(scope="module")
 def clock_bag(tmp_path_factory) -> pathlib.Path:
     return write_bag(tmp_path_factory.mktemp("replay") / "with_clock", with_clock=True)
+
+
+sys.path.insert(0, str(REPO / "bringup_scripts" / "lib"))
+
+
+@pytest.fixture()
+def domain():
+    """A ROS_DOMAIN_ID of this test's own, locked from test.sh's pool while it runs."""
+    from ros_domains import own_domain
+
+    with own_domain() as d:
+        yield d
 
 
 def env_for(domain: int) -> dict[str, str]:
@@ -284,8 +297,7 @@ def test_replay_topic_selection(bag, clock_bag):
 
 # -- over DDS, as processes ----------------------------------------------------------------
 
-def test_replay_makes_topic_echo_show_the_recorded_messages(bag, tmp_path):
-    domain = 81
+def test_replay_makes_topic_echo_show_the_recorded_messages(bag, tmp_path, domain):
     replay = Replay(tmp_path, domain, bag, "--rate", "20", "--loop", "--delay", "0.5")
     try:
         # Independent looks at the replay, run side by side as several users would.
@@ -355,8 +367,7 @@ def test_replay_makes_topic_echo_show_the_recorded_messages(bag, tmp_path):
     assert "stopped" in replay.output() and "Traceback" not in replay.output()
 
 
-def test_echo_started_first_sees_every_message_in_order(bag, tmp_path):
-    domain = 82
+def test_echo_started_first_sees_every_message_in_order(bag, tmp_path, domain):
     echo_out = tmp_path / "echo.out"
     with open(echo_out, "w") as out:
         echo = subprocess.Popen(["bash", str(TOPIC_SH), "echo", "/simulation/step", "--field", "step_index",
@@ -383,8 +394,7 @@ def test_echo_started_first_sees_every_message_in_order(bag, tmp_path):
     assert f"pass 1: {3 * N} messages" in replay.output()  # state, step, chatter; no /clock in the bag
 
 
-def test_recorded_clock_is_replayed_and_no_second_one(clock_bag, tmp_path):
-    domain = 83
+def test_recorded_clock_is_replayed_and_no_second_one(clock_bag, tmp_path, domain):
     replay = Replay(tmp_path, domain, clock_bag, "--rate", "20", "--loop", "--delay", "0.5", "--topics", "/chatter")
     try:
         result = run(TOPIC_SH, "echo", "/clock", "--field", "clock.sec", "--once", "--timeout", "30", domain=domain)
@@ -400,8 +410,8 @@ def test_recorded_clock_is_replayed_and_no_second_one(clock_bag, tmp_path):
     assert code == 0 and "clock: the bag's /clock" in replay.output(), replay.output()
 
 
-def test_echo_and_hz_without_publisher_exit_1():
-    result = run(TOPIC_SH, "echo", "/nobody/here", "--once", "--timeout", "2", domain=84)
+def test_echo_and_hz_without_publisher_exit_1(domain):
+    result = run(TOPIC_SH, "echo", "/nobody/here", "--once", "--timeout", "2", domain=domain)
     assert result.returncode == 1 and "no publisher on /nobody/here within 2 s" in result.stderr
-    result = run(TOPIC_SH, "hz", "/nobody/here", "--timeout", "2", domain=84)
+    result = run(TOPIC_SH, "hz", "/nobody/here", "--timeout", "2", domain=domain)
     assert result.returncode == 1 and "no publisher on /nobody/here" in result.stderr

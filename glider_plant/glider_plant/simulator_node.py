@@ -27,13 +27,12 @@ import numpy as np
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
-from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from glider_msgs.msg import ControlCommand, GliderState, LeaderAnnouncement, LockstepSignal, NavigationFix
 from glider_plant.simulator import FleetSimulator, OfferedCommand, leader_series, write_progress
 from ocean_env.ros import qos, topics
-from ocean_env.ros.lifecycle import liveliness_transition, run_nodes
+from ocean_env.ros.lifecycle import liveliness_transition, LockstepNode, run_nodes
 from ocean_env.ros.params import check_unknown_parameters
 from ocean_env.ros.sim_time import stamp_of
 from ocean_env.scenario import ScenarioError, load_scenario
@@ -85,7 +84,7 @@ def _read_only(description: str, **ranges) -> ParameterDescriptor:
     return d
 
 
-class SimulatorNode(Node):
+class SimulatorNode(LockstepNode):
     """See the module docstring."""
 
     def __init__(self) -> None:
@@ -125,7 +124,8 @@ class SimulatorNode(Node):
         self.liveliness_events: list[tuple[int, int, bool]] = []  # (step, glider index, alive)
         self.command_subs = [self.create_subscription(
             ControlCommand, topics.glider_topic(i, topics.CONTROL_COMMAND), self._on_command, qos.CONTROL_LIVELY,
-            event_callbacks=SubscriptionEventCallbacks(liveliness=functools.partial(self._on_liveliness, i)))
+            event_callbacks=SubscriptionEventCallbacks(liveliness=functools.partial(self._on_liveliness, i),
+                                                       use_default_callbacks=False))
             for i in range(n)]
         self.ack_sub = self.create_subscription(LockstepSignal, topics.ACK, self._on_ack, qos.CONTROL)
         self._comms_acked = -1

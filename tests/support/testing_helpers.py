@@ -21,3 +21,47 @@ def run(cmd, *, timeout_s: float, cwd=None, env=None, check: bool = False) -> su
     if check and result.returncode != 0:
         pytest.fail(f"{cmd} exited {result.returncode}\nstdout:\n{result.stdout}\nstderr:\n{result.stderr}")
     return result
+
+
+def mission_progress(out: pathlib.Path) -> int:
+    """The step a running mission has reached (its progress.json), -1 before the first."""
+    import json
+
+    try:
+        return json.loads((out / "progress.json").read_text())["step"]
+    except (OSError, ValueError, KeyError):
+        return -1
+
+
+def wait_for(predicate, timeout_s: float, what: str) -> None:
+    """Poll ``predicate`` every 0.2 s; AssertionError naming ``what`` after ``timeout_s``."""
+    import time
+
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        if predicate():
+            return
+        time.sleep(0.2)
+    raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")
+
+
+def kill_mission(out: pathlib.Path, *procs) -> None:
+    """SIGKILL every node of a mission (its pids.json) and the given process groups.
+
+    The launcher starts every node in a session of its own: a test that gives up must kill
+    them too, or they keep stepping in its domain and disturb the tests after it.
+    """
+    import json
+    import os
+    import signal
+
+    if (out / "pids.json").is_file():
+        for pid in json.loads((out / "pids.json").read_text()).values():
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+    for proc in procs:
+        if proc is not None and proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
