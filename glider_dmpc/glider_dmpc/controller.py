@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from glider_dmpc.adrc import AdrcParameters
 from glider_dmpc.angles import wrap_to_pi
 from glider_dmpc.command import ActuatorCommand
 from glider_dmpc.fallback import FallbackParameters, fallback_command
@@ -226,6 +227,11 @@ class ControllerConfig:
     features : ControllerFeatures
     q_output, r_increment : ndarray
         Q on [x, y, psi] and R on the input increments (Table 1).
+    prediction_horizon, control_horizon : int
+        Np and Nc of the QP (steps; Table 1: 20 and 5, 1 <= Nc <= Np). The ADRC uses Np
+        only as the length of the trajectory it shares.
+    adrc : AdrcParameters
+        Gains of the ADRC law (Table 3 by default); unused by the 'qp' law.
     backend : str
         QP backend ('daqp' exact dense active set, or 'osqp').
     los_lookahead_m : float
@@ -248,6 +254,9 @@ class ControllerConfig:
     features: ControllerFeatures = field(default_factory=ControllerFeatures)
     q_output: np.ndarray = field(default_factory=lambda: Q_OUTPUT_DMPC.copy())
     r_increment: np.ndarray = field(default_factory=lambda: R_INCREMENT_DMPC.copy())
+    prediction_horizon: int = 20
+    control_horizon: int = 5
+    adrc: AdrcParameters = field(default_factory=AdrcParameters)
     backend: str = "daqp"
     los_lookahead_m: float = 800.0
     max_los_angle_rad: float = math.radians(45.0)
@@ -351,7 +360,9 @@ class FormationController:
         self.config = config if config is not None else enhanced_dmpc_config()
         f = self.config.features
         self.model = prediction_model("printed")
-        self.mpc = LinearMpc(self.model, MpcConfig(q_output=np.asarray(self.config.q_output, dtype=float),
+        self.mpc = LinearMpc(self.model, MpcConfig(prediction_horizon=int(self.config.prediction_horizon),
+                                                   control_horizon=int(self.config.control_horizon),
+                                                   q_output=np.asarray(self.config.q_output, dtype=float),
                                                    r_increment=np.asarray(self.config.r_increment, dtype=float),
                                                    limits=self.config.limits),
                              backend=self.config.backend)
@@ -560,10 +571,16 @@ class AdrcFormationController(FormationController):
     """The ADRC baseline behind the same step interface, reference and mode machine."""
 
     def __init__(self, plan: MissionPlan, config: ControllerConfig | None = None) -> None:
-        from glider_dmpc.adrc import AdrcConfig, AdrcController
+        from glider_dmpc.adrc import AdrcConfig, AdrcController, default_output_scales_m
 
         super().__init__(plan, config if config is not None else adrc_config())
-        self.adrc = AdrcController(AdrcConfig(track_origin_east_m=float(plan.track_origin_m[0]),
+        params = self.config.adrc
+        # The output scales follow b0 (they make the nominal plant gain equal b0 in normalised
+        # units); with Table 3's b0 they are AdrcConfig's defaults.
+        lateral_scale_m, along_scale_m = default_output_scales_m(params)
+        self.adrc = AdrcController(AdrcConfig(params=params, lateral_output_scale_m=lateral_scale_m,
+                                              along_output_scale_m=along_scale_m,
+                                              track_origin_east_m=float(plan.track_origin_m[0]),
                                               track_origin_north_m=float(plan.track_origin_m[1])))
 
     def _active_command(self, fix, slots, p_nominal, heading_rot, heading_cmd, crab, x_dev, d_hat, eta):

@@ -11,9 +11,10 @@ import math
 
 import numpy as np
 
+from glider_dmpc.adrc import AdrcParameters
 from glider_dmpc.command import CommandLimits
-from glider_dmpc.controller import (ControllerConfig, MissionPlan, adrc_config, conventional_mpc_config,
-                                    enhanced_dmpc_config)
+from glider_dmpc.controller import (ControllerConfig, ControllerFeatures, MissionPlan, adrc_config,
+                                    conventional_mpc_config, enhanced_dmpc_config)
 from glider_dmpc.fallback import FallbackParameters
 from glider_dmpc.rui import RuiParameters
 
@@ -40,11 +41,59 @@ def plan_from_scenario(scenario, own_index: int) -> MissionPlan:
                        dt_s=float(scenario.mission.dt_s), nominal_speed_mps=float(scenario.glider.nominal_speed_mps))
 
 
+#: The scenario's feature switches (ocean_env.scenario.FeatureSwitches), field by field.
+_FEATURE_FIELDS = ("precompensation", "adaptive_weight", "blending", "fallback", "disturbance_observer",
+                   "trajectory_exchange", "leader_rotation", "tube_tightening", "trigger_reading")
+
+#: Default NLSEF gains of glider_dmpc.adrc (the paper's "NLSEF gain" multiplies both).
+_DEFAULT_ADRC = AdrcParameters()
+
+
+def adrc_parameters_from_scenario(adrc) -> AdrcParameters:
+    """AdrcParameters from a scenario's ``controller.adrc`` section (Table 3).
+
+    The paper's "NLSEF gain" (grid [0.5, 2.0]) has no field of its own in Table 3; we read
+    it as a multiplier ``nlsef_gain`` on both fal() gains k_p and k_d (1: the defaults).
+
+    Raises
+    ------
+    ValueError
+        Gains for which the Euler ESO is unstable (``AdrcParameters.__post_init__``).
+    """
+    gain = float(getattr(adrc, "nlsef_gain", 1.0))
+    return AdrcParameters(td_speed_factor=float(adrc.td_speed_factor), td_filter_factor=float(adrc.td_filter_factor),
+                          eso_beta1=float(adrc.eso_beta1), eso_beta2=float(adrc.eso_beta2),
+                          eso_beta3=float(adrc.eso_beta3), nlsef_delta=float(adrc.nlsef_delta),
+                          nlsef_kp=_DEFAULT_ADRC.nlsef_kp * gain, nlsef_kd=_DEFAULT_ADRC.nlsef_kd * gain,
+                          control_gain_b0=float(adrc.control_gain_b0),
+                          compensation_factor=float(adrc.compensation_factor))
+
+
 def config_from_scenario(scenario) -> ControllerConfig:
-    """The controller the scenario names, with its parameters (Table 1, Eqs. 40-43, Section 4.1)."""
+    """The controller the scenario names, with its parameters (Table 1, Table 3, Eqs. 40-43, Section 4.1).
+
+    The enhanced DMPC and the conventional MPC take their horizons, weights and feature
+    switches from ``controller.dmpc`` / ``controller.mpc``; the ADRC takes its gains from
+    ``controller.adrc``, and keeps its fixed feature set and the default horizon (the length
+    of the constant-course trajectory it shares), whatever the MPC's tuning.
+
+    Raises
+    ------
+    ValueError
+        ADRC gains with an unstable ESO.
+    """
     c = scenario.controller
     base = _BASE_CONFIGS[c.type]()
     weights = c.dmpc if c.type == "enhanced_dmpc" else c.mpc
+    extra = {}
+    if c.type == "adrc":
+        extra["adrc"] = adrc_parameters_from_scenario(c.adrc)
+    else:
+        extra["prediction_horizon"] = int(weights.prediction_horizon)
+        extra["control_horizon"] = int(weights.control_horizon)
+        switches = getattr(weights, "features", None)
+        if switches is not None:
+            extra["features"] = ControllerFeatures(**{name: getattr(switches, name) for name in _FEATURE_FIELDS})
     limits = dataclasses.replace(
         base.limits, pitch_max_rad=math.radians(c.limits.pitch_max_deg), buoyancy_max_l=c.limits.buoyancy_max_ml / 1e3,
         pitch_increment_max_rad=math.radians(c.limits.pitch_step_max_deg),
@@ -61,4 +110,4 @@ def config_from_scenario(scenario) -> ControllerConfig:
                                   buoyancy_ml=c.fallback.buoyancy_ml, limits=command_limits)
     return dataclasses.replace(base, q_output=np.diag(weights.q_diag), r_increment=np.diag(weights.r_diag),
                                limits=limits, rui=rui, fallback=fallback, dwell_s=c.rui.dwell_s,
-                               blend_s=c.rui.blend_s)
+                               blend_s=c.rui.blend_s, **extra)

@@ -237,6 +237,48 @@ class GliderConfig:
                              f'a number >= 0 and < dive_depth_m = {self.dive_depth_m:g} [m]', 'out of range')
 
 
+#: Readings of the silent-zone trigger (the values of glider_dmpc.modes.TRIGGER_READINGS, repeated
+#: here because ocean_env depends on no controller package; glider_dmpc checks they agree).
+TRIGGER_READINGS = ('silent_zone_suspension', 'literal', 'static_boundary', 'always_active')
+
+
+@dataclass(frozen=True)
+class FeatureSwitches:
+    """Each enhancement of the enhanced DMPC as its own switch (ablations; glider_dmpc ControllerFeatures).
+
+    The defaults are the enhanced DMPC's; ``controller.mpc.features`` defaults to the
+    conventional MPC's set (every enhancement off, observer and exchange on).
+    """
+
+    precompensation: bool = spec(True, doc='heading pre-compensation crab angle (Section 4.1)')
+    adaptive_weight: bool = spec(True, doc='RUI-scaled output weight eta (Eq. 42)')
+    blending: bool = spec(True, doc='sigmoid command blend at mode changes (Eq. 43)')
+    fallback: bool = spec(True, doc='fallback law when the current makes the course unreachable (Section 4.1)')
+    disturbance_observer: bool = spec(True, doc='disturbance observer in the prediction (Eqs. 29-31)')
+    trajectory_exchange: bool = spec(True, doc="followers use the leader's shared predicted trajectory")
+    leader_rotation: bool = spec(True, doc='multi-objective leader evaluation and rotation (Section 4.3)')
+    tube_tightening: bool = spec(False, doc='tube constraint tightening (Section 3.4; off by default)')
+    trigger_reading: str = spec('silent_zone_suspension', choices=TRIGGER_READINGS,
+                                doc='silent-zone trigger reading (static_boundary: the baselines\' fixed boundary)')
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+
+
+@dataclass(frozen=True)
+class MpcFeatureSwitches(FeatureSwitches):
+    """The conventional MPC's switches: the same fields, the baseline's defaults (every
+    enhancement off; observer and exchange on), so that a partial mapping keeps the others off."""
+
+    precompensation: bool = spec(False, doc='heading pre-compensation crab angle (Section 4.1)')
+    adaptive_weight: bool = spec(False, doc='RUI-scaled output weight eta (Eq. 42)')
+    blending: bool = spec(False, doc='sigmoid command blend at mode changes (Eq. 43)')
+    fallback: bool = spec(False, doc='fallback law when the current makes the course unreachable (Section 4.1)')
+    leader_rotation: bool = spec(False, doc='multi-objective leader evaluation and rotation (Section 4.3)')
+    trigger_reading: str = spec('static_boundary', choices=TRIGGER_READINGS,
+                                doc='silent-zone trigger reading (static_boundary: the baselines\' fixed boundary)')
+
+
 @dataclass(frozen=True)
 class DmpcParams:
     """Enhanced DMPC (Table 1)."""
@@ -245,6 +287,7 @@ class DmpcParams:
     control_horizon: int = spec(5, ge=1, le=200, doc='Nc, steps (<= Np)')
     q_diag: tuple[float, ...] = spec((12.0, 12.0, 6.0), length=3, ge=0.0, doc='Q0 = diag over y = [x, y, psi]')
     r_diag: tuple[float, ...] = spec((0.08, 0.08), length=2, gt=0.0, doc='R = diag over u = [theta, dB]')
+    features: FeatureSwitches = spec(default_factory=FeatureSwitches, doc='enhancement switches (ablations)')
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -259,6 +302,8 @@ class MpcParams(DmpcParams):
 
     q_diag: tuple[float, ...] = spec((10.0, 10.0, 5.0), length=3, ge=0.0, doc='Q = diag over y = [x, y, psi]')
     r_diag: tuple[float, ...] = spec((0.1, 0.1), length=2, gt=0.0, doc='R = diag over u = [theta, dB]')
+    features: MpcFeatureSwitches = spec(default_factory=MpcFeatureSwitches,
+                                        doc='enhancement switches (default: all off, observer and exchange on)')
 
 
 @dataclass(frozen=True)
@@ -327,6 +372,8 @@ class AdrcParams:
     eso_beta2: float = spec(500.0, gt=0.0, doc='ESO gain beta2')
     eso_beta3: float = spec(1000.0, gt=0.0, doc='ESO gain beta3')
     nlsef_delta: float = spec(0.5, gt=0.0, doc='NLSEF nonlinear factor delta')
+    nlsef_gain: float = spec(1.0, gt=0.0, doc="NLSEF gain: multiplier on both fal() gains k_p, k_d (the paper's "
+                                               "'NLSEF gain', grid [0.5, 2.0]; 1 = glider_dmpc.adrc defaults)")
     control_gain_b0: float = spec(1.2, gt=0.0, doc='control gain b0')
     compensation_factor: float = spec(0.9, ge=0.0, doc='disturbance compensation factor c')
 

@@ -1,0 +1,222 @@
+"""Reading and summarising a sweep's results.csv (issue 7; layout in docs/evaluation.md).
+
+``load_results(results_dir)`` gives typed rows (:class:`ResultRow`); ``summarise(rows, by)``
+groups them and gives, per group and indicator, the number of runs, how many have the
+indicator defined, the mean, the sample standard deviation and the 95 % confidence
+interval of the mean (Student t with n - 1 degrees of freedom). Undefined values (a run
+that never reconfigured has no reconfiguration time; a run that is not 'ok' has no
+indicator at all) are counted in ``n_undefined`` and left out of the statistics: never
+averaged as 0. The paper's Table 4 value is given beside each Table 4 indicator.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import pathlib
+from dataclasses import dataclass
+from typing import Iterable, Mapping, Sequence
+
+from glider_mission.sweep import COLUMNS, RESULTS_FILE, read_results_raw, _write_csv
+
+#: Indicators summarised by default (results.csv columns).
+SUMMARY_INDICATORS = ("reconfiguration_time_h", "max_relative_deflection_m", "lateral_distance_std_m",
+                      "average_energy_kj", "leader_switches", "mode_switches", "reconfigured", "wall_s")
+SUMMARY_BY = ("study", "controller", "variant", "preset")
+SUMMARY_FILE = "summary.csv"
+SUMMARY_COLUMNS = ("study", "controller", "variant", "preset", "indicator", "n_runs", "n", "n_undefined", "n_not_ok",
+                   "mean", "std", "ci95_low", "ci95_high", "min", "max", "paper")
+
+
+@dataclass(frozen=True)
+class ResultRow:
+    """One row of results.csv, typed (units in the names; None where undefined).
+
+    ``reconfigured`` is None for a run that is not 'ok'; ``seed`` and the counts are
+    integers; ``params`` is ``params_json`` decoded.
+    """
+
+    run_id: str
+    study: str
+    controller: str
+    variant: str
+    scenario: str
+    preset: str
+    seed: int
+    params_json: str
+    status: str
+    error: str
+    reconfiguration_time_h: float | None
+    reconfigured: bool | None
+    max_relative_deflection_m: float | None
+    lateral_distance_std_m: float | None
+    average_energy_kj: float | None
+    leader_switches: int | None
+    wall_s: float | None
+    digest: str
+    record: str
+    mode_switches: int | None
+    steps: int | None
+
+    @property
+    def params(self) -> dict:
+        return json.loads(self.params_json) if self.params_json else {}
+
+
+_FLOATS = ("reconfiguration_time_h", "max_relative_deflection_m", "lateral_distance_std_m", "average_energy_kj",
+           "wall_s")
+_INTS = ("seed", "leader_switches", "mode_switches", "steps")
+
+
+def _float(text: str) -> float | None:
+    if text is None or text == "":
+        return None
+    value = float(text)
+    return value if math.isfinite(value) else None
+
+
+def _bool(text: str) -> bool | None:
+    if text in ("", None):
+        return None
+    if text in ("true", "True", "1"):
+        return True
+    if text in ("false", "False", "0"):
+        return False
+    raise ValueError(f"not a boolean: {text!r}")
+
+
+def parse_row(raw: Mapping[str, str]) -> ResultRow:
+    """A results.csv row (str cells) as a :class:`ResultRow`; ValueError names the bad cell."""
+    values = {}
+    for name in COLUMNS:
+        text = raw.get(name, "")
+        try:
+            if name in _FLOATS:
+                values[name] = _float(text)
+            elif name in _INTS:
+                values[name] = None if text in ("", None) else int(text)
+            elif name == "reconfigured":
+                values[name] = _bool(text)
+            else:
+                values[name] = "" if text is None else str(text)
+        except ValueError as err:
+            raise ValueError(f"run {raw.get('run_id', '?')}: column {name} = {text!r}: {err}") from None
+    if values["seed"] is None:
+        raise ValueError(f"run {raw.get('run_id', '?')}: column seed is empty")
+    return ResultRow(**values)
+
+
+def load_results(results_dir: str | os.PathLike) -> list[ResultRow]:
+    """Every row of RESULTS_DIR/results.csv, typed, in file order (empty when there is none)."""
+    return [parse_row(raw) for raw in read_results_raw(pathlib.Path(results_dir) / RESULTS_FILE)]
+
+
+def t_quantile_975(dof: int) -> float:
+    """The 0.975 quantile of Student's t with ``dof`` >= 1 degrees of freedom."""
+    from scipy import stats
+
+    return float(stats.t.ppf(0.975, dof))
+
+
+@dataclass(frozen=True)
+class Summary:
+    """Statistics of one indicator over one group of runs.
+
+    Attributes
+    ----------
+    key : tuple of str
+        The group's values of the ``by`` columns.
+    indicator : str
+    n_runs : int
+        Runs in the group (any status).
+    n : int
+        Runs with the indicator defined (status ok, value not empty).
+    n_undefined : int
+        ok runs without a value (e.g. never reconfigured: no reconfiguration time).
+    n_not_ok : int
+        Runs invalid or failed.
+    mean, std : float or None
+        Mean and sample standard deviation (ddof = 1; None for n < 2) of the defined values.
+    ci95_low, ci95_high : float or None
+        mean -/+ t(0.975, n - 1) std / sqrt(n); None for n < 2.
+    minimum, maximum : float or None
+    paper : float or None
+        The paper's Table 4 value for the controller (Table 4 indicators only).
+    """
+
+    key: tuple
+    indicator: str
+    n_runs: int
+    n: int
+    n_undefined: int
+    n_not_ok: int
+    mean: float | None
+    std: float | None
+    ci95_low: float | None
+    ci95_high: float | None
+    minimum: float | None
+    maximum: float | None
+    paper: float | None
+
+
+def describe(values: Sequence[float]) -> tuple[float | None, float | None, float | None, float | None]:
+    """(mean, sample std, ci95_low, ci95_high) of ``values``; None where undefined (n = 0, or n < 2)."""
+    n = len(values)
+    if n == 0:
+        return None, None, None, None
+    mean = math.fsum(values) / n
+    if n < 2:
+        return mean, None, None, None
+    std = math.sqrt(math.fsum((v - mean) ** 2 for v in values) / (n - 1))
+    half = t_quantile_975(n - 1) * std / math.sqrt(n)
+    return mean, std, mean - half, mean + half
+
+
+def summarise(rows: Iterable[ResultRow], by: Sequence[str] = SUMMARY_BY,
+              indicators: Sequence[str] = SUMMARY_INDICATORS) -> list[Summary]:
+    """Group ``rows`` by the ``by`` columns and describe every indicator per group.
+
+    Booleans (``reconfigured``) count as 0/1, so their mean is the fraction of runs.
+    Groups come in order of first appearance; indicators in the given order.
+    """
+    from glider_mission.metrics import PAPER_TABLE4
+
+    groups: dict[tuple, list[ResultRow]] = {}
+    for row in rows:
+        groups.setdefault(tuple(getattr(row, c) for c in by), []).append(row)
+    out = []
+    for key, members in groups.items():
+        for name in indicators:
+            ok = [r for r in members if r.status == "ok"]
+            values = [float(getattr(r, name)) for r in ok if getattr(r, name) is not None]
+            mean, std, low, high = describe(values)
+            controllers = {r.controller for r in members}
+            paper = None
+            if len(controllers) == 1:
+                ref = PAPER_TABLE4.get(next(iter(controllers)))
+                paper = getattr(ref, name, None) if ref is not None else None
+            out.append(Summary(key=key, indicator=name, n_runs=len(members), n=len(values),
+                               n_undefined=len(ok) - len(values), n_not_ok=len(members) - len(ok), mean=mean,
+                               std=std, ci95_low=low, ci95_high=high, minimum=min(values) if values else None,
+                               maximum=max(values) if values else None,
+                               paper=None if paper is None else float(paper)))
+    return out
+
+
+def write_summary(results_dir: str | os.PathLike, summaries: Sequence[Summary] | None = None,
+                  by: Sequence[str] = SUMMARY_BY) -> pathlib.Path:
+    """Write RESULTS_DIR/summary.csv (``SUMMARY_COLUMNS``; by study, controller, variant, preset)."""
+    root = pathlib.Path(results_dir)
+    if summaries is None:
+        summaries = summarise(load_results(root), by=by)
+    rows = []
+    for s in summaries:
+        row = dict(zip(by, s.key))
+        row.update({k: v for k, v in dataclasses.asdict(s).items() if k != "key"})
+        row["min"], row["max"] = row.pop("minimum"), row.pop("maximum")
+        rows.append(row)
+    path = root / SUMMARY_FILE
+    _write_csv(path, tuple(by) + SUMMARY_COLUMNS[len(SUMMARY_BY):], rows)
+    return path
