@@ -1,7 +1,10 @@
 #!/usr/bin/env bash
 # Look at the rosbag2 (MCAP) bags that recorder_node writes, without ROS tools:
-#   bag.sh info BAG [--json]   topics, types, counts, simulated start/end, metadata; see --help.
-# Exit status: 0 done; 2 bad argument or no bag; 3 truncated or damaged bag.
+#   bag.sh info BAG [--json]     topics, types, counts, simulated start/end, metadata; see --help.
+#   bag.sh repair BAG [--out DIR | --in-place] [--json]
+#                                salvage a truncated/damaged bag into a new complete one (BAG.repaired).
+# Exit status: 0 done; 2 bad argument or no bag; 3 info: truncated or damaged bag, repair: some
+# data was dropped (the rest is in the output); 1 repair: the output could not be written.
 set -euo pipefail
 # shellcheck disable=SC1091
 . "$(dirname "${BASH_SOURCE[0]}")/lib/exec_module.sh"

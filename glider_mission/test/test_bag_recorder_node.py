@@ -217,35 +217,70 @@ def start_recorder(bag: pathlib.Path, tmp_path: pathlib.Path, *extra: str) -> su
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=dict(os.environ))
 
 
-def publish_to_recorder(context, proc: subprocess.Popen, count: int, linger_s: float) -> None:
-    """Advance /clock and publish ``count`` reliable GliderState messages in a burst once the recorder
-    listens; return when its reader has acknowledged them all, plus linger_s."""
+MAX_TICKS = 20000  # /clock history depth: every tick published reaches the recorder (transient local)
+
+
+def publish_to_recorder(context, proc: subprocess.Popen, count: int, linger_s: float) -> dict[str, int]:
+    """A mission's traffic, counted here as it is sent: /clock (reliable, transient local, history deep
+    enough for every tick, so that every tick sent reaches the recorder however late it subscribes),
+    a latched /leader/announcement (one sample before the recorder listens, then every 100 steps) and,
+    once the recorder listens, ``count`` reliable GliderState messages in a burst. Returns when the
+    recorder's readers have acknowledged everything, plus linger_s; returns what was sent per topic."""
     node = rclpy.create_node("bag_test_process_publisher", context=context)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
+    sent = {"/clock": 0, "/leader/announcement": 0, "/glider_2/state": 0}
     try:
-        clock_pub = node.create_publisher(Clock, "/clock", RELIABLE_QOS)
+        clock_pub = node.create_publisher(Clock, "/clock", QoSProfile(
+            depth=MAX_TICKS, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        leader_pub = node.create_publisher(LeaderAnnouncement, "/leader/announcement", QoSProfile(
+            depth=count // 100 + 10, reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL))
         # Deep enough that the writer keeps every sample until the recorder acknowledges it.
         state_pub = node.create_publisher(GliderState, "/glider_2/state", QoSProfile(
             depth=count + 10, reliability=ReliabilityPolicy.RELIABLE))
 
+        def publish(pub, topic, msg):
+            pub.publish(msg)
+            sent[topic] += 1
+
+        publish(leader_pub, "/leader/announcement", stamp(LeaderAnnouncement(leader_id=1, step_index=0), T0_NS))
+        last_tick = [0.0]
+
         def tick():
             if proc.poll() is not None:
                 pytest.fail(f"recorder exited {proc.returncode}: {proc.communicate()}")
-            clock_pub.publish(clock_msg(T0_NS))
-        spin_until(executor, lambda: state_pub.get_subscription_count() >= 1, "the recorder to subscribe",
-                   timeout_s=30, step=tick)
+            if time.monotonic() - last_tick[0] > 0.05:
+                publish(clock_pub, "/clock", clock_msg(T0_NS))
+                last_tick[0] = time.monotonic()
+        spin_until(executor, lambda: state_pub.get_subscription_count() >= 1
+                   and leader_pub.get_subscription_count() >= 1, "the recorder to subscribe", timeout_s=30, step=tick)
         for k in range(count):
             t = T0_NS + k * DT_NS
-            clock_pub.publish(clock_msg(t))
-            state_pub.publish(stamp(GliderState(glider_id=2, step_index=k), t))
-        assert state_pub.wait_for_all_acked(rclpy.duration.Duration(seconds=10))
+            publish(clock_pub, "/clock", clock_msg(t))
+            publish(state_pub, "/glider_2/state", stamp(GliderState(glider_id=2, step_index=k), t))
+            if k and k % 100 == 0:
+                publish(leader_pub, "/leader/announcement", stamp(LeaderAnnouncement(leader_id=2, step_index=k), t))
+        assert sent["/clock"] <= MAX_TICKS
+        for pub in (clock_pub, leader_pub, state_pub):
+            assert pub.wait_for_all_acked(rclpy.duration.Duration(seconds=10))
         end = time.monotonic() + linger_s
         while time.monotonic() < end:
             executor.spin_once(timeout_sec=0.05)
     finally:
         executor.shutdown()
         node.destroy_node()
+    return sent
+
+
+def mcap_statistics_counts(bag: pathlib.Path) -> dict[str, int]:
+    """Per-topic message counts of the MCAP file's own statistics record (the mcap library's reader)."""
+    from mcap.reader import make_reader
+
+    (path,) = bag.glob("*.mcap")
+    with open(path, "rb") as f:
+        summary = make_reader(f).get_summary()
+    return {summary.channels[cid].topic: n for cid, n in summary.statistics.channel_message_counts.items()}
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
@@ -256,7 +291,7 @@ def test_signal_closes_the_bag_and_exits_0(context, tmp_path, sig):
     try:
         # Acknowledged by the recorder's reader but mostly not yet taken by its executor when the
         # signal comes: the recorder takes them (keep-all history, drained) before closing.
-        publish_to_recorder(context, proc, burst, linger_s=0.0)
+        sent = publish_to_recorder(context, proc, burst, linger_s=0.0)
         start = time.monotonic()
         proc.send_signal(sig)
         out, err = proc.communicate(timeout=10)
@@ -271,7 +306,10 @@ def test_signal_closes_the_bag_and_exits_0(context, tmp_path, sig):
     assert "Traceback" not in err
     meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     counts = {t["topic_metadata"]["name"]: t["message_count"] for t in meta["topics_with_message_count"]}
-    assert counts["/glider_2/state"] == burst
+    # Three-way: metadata.yaml == the MCAP statistics == what this test's publishers sent.
+    assert counts == mcap_statistics_counts(bag) == sent, (counts, sent)
+    assert meta["message_count"] == sum(sent.values()) and sent["/glider_2/state"] == burst
+    print(f"{sig.name}: sent and recorded {sent}")
     info = bag_info(bag)
     assert not info.truncated and info.problems == () and info.topic_counts == counts
     assert info.metadata["glider_mission"]["seed"] == "3"
@@ -283,16 +321,28 @@ def test_sigkill_leaves_a_truncated_bag_with_the_flushed_chunks(context, tmp_pat
     bag = tmp_path / "bag"
     proc = start_recorder(bag, tmp_path, "-p", "flush_period_s:=0.2")
     try:
-        publish_to_recorder(context, proc, K, linger_s=1.0)  # > flush_period_s: the open chunk is on disk
+        sent = publish_to_recorder(context, proc, K, linger_s=1.0)  # > flush_period_s: the open chunk is on disk
     finally:
         proc.kill()
         proc.communicate()
     info = bag_info(bag)
     assert info.truncated and not info.has_metadata_yaml
-    assert info.topic_counts["/glider_2/state"] == K
+    assert info.topic_counts == sent
     result = subprocess.run(["bash", str(REPO / "bringup_scripts" / "bag.sh"), "info", str(bag)],
                             capture_output=True, text=True, timeout=60)
     assert result.returncode == 3 and "truncated, run bag.sh repair" in result.stderr
+    # bag.sh repair: every message of every complete chunk (here: all, idle for > flush_period_s), a
+    # complete indexed MCAP the default reader opens, metadata.yaml == its statistics == what was sent.
+    result = subprocess.run(["bash", str(REPO / "bringup_scripts" / "bag.sh"), "repair", str(bag)],
+                            capture_output=True, text=True, timeout=60)
+    assert result.returncode == 0 and "nothing was lost" in result.stdout, result.stdout + result.stderr
+    fixed = tmp_path / "bag.repaired"
+    meta = yaml.safe_load((fixed / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    counts = {t["topic_metadata"]["name"]: t["message_count"] for t in meta["topics_with_message_count"]}
+    assert counts == mcap_statistics_counts(fixed) == sent
+    assert meta["custom_data"]["scenario"] == "default" and bag_info(fixed).metadata["glider_mission"]["seed"] == "3"
+    steps = [m.decoded.step_index for m in iter_messages(fixed, topics=["/glider_2/state"], decode=True)]
+    assert steps == list(range(K))
 
 
 @pytest.mark.parametrize("args, needle", [

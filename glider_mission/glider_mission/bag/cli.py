@@ -1,27 +1,46 @@
 """Command line of bringup_scripts/bag.sh: look at the bags the recorder writes (no ROS needed).
 
     bag.sh info BAG [--json]
+    bag.sh repair BAG [--out DIR | --in-place] [--json]
 
-prints what ``ros2 bag info`` prints (files, size, storage, distro, duration, start and
+info prints what ``ros2 bag info`` prints (files, size, storage, distro, duration, start and
 end in simulated time, message count, one line per topic with type, count and format),
 plus the bag's MCAP metadata records and attachments. --json prints one JSON object instead.
+repair salvages a truncated or damaged bag into a new complete one (bag/repair.py).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 
 PROG = "bag.sh"
 EPILOG = """\
 BAG is a bag directory (metadata.yaml + .mcap), as recorder_node writes it.
-Exit status: 0 done; 2 bad argument or no bag at BAG; 3 the bag is truncated or
-damaged (the recorder was killed): the message says what to run.
+Exit status: 0 done; 2 bad argument or no bag at BAG; 3 info: the bag is truncated
+or damaged (the recorder was killed): the message says what to run (bag.sh repair
+BAG); repair: some data was dropped (see bag.sh repair --help).
 """
 
 
-COMMANDS = ("info",)
+COMMANDS = ("info", "repair")
+REPAIR_EPILOG = """\
+Reads every MCAP file of BAG in file order and writes what is intact into a new,
+complete, indexed bag: schemas, channels (with their offered_qos_profiles), every
+message of every intact chunk, the MCAP metadata records and attachments, and a
+new metadata.yaml (rosbag2 Jazzy) whose counts are the new file's statistics.
+Dropped: an incomplete record at the end (a killed recorder, a cut file), a chunk
+whose CRC fails, damaged or unknown records. BAG is never modified (unless
+--in-place); the output is written to a temporary directory and renamed, so it is
+complete or absent.
+Output: BAG.repaired next to BAG, or --out DIR (must not exist); --in-place
+replaces BAG and keeps the original as BAG.orig.
+Exit status: 0 repaired, nothing lost; 3 repaired, something was dropped (listed);
+2 bad argument, no bag or not an MCAP file at BAG, or the output exists; 1 the
+output could not be written (e.g. disk full; nothing is left behind).
+"""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -52,7 +71,18 @@ def build_parser() -> argparse.ArgumentParser:
     info.allowed = "BAG, --json, --help"
     info.add_argument("bag", metavar="BAG", help="the bag directory")
     info.add_argument("--json", action="store_true", help="print one JSON object")
-    p.subparsers = {"info": info}
+    repair = sub.add_parser("repair", help="salvage a truncated or damaged bag into a new complete one",
+                            description="Salvage a truncated (recorder killed) or damaged bag into a new, "
+                                        "complete, indexed bag.", epilog=REPAIR_EPILOG,
+                            formatter_class=argparse.RawDescriptionHelpFormatter)
+    repair.allowed = "BAG, --out DIR, --in-place, --json, --help"
+    repair.add_argument("bag", metavar="BAG", help="the bag directory")
+    where = repair.add_mutually_exclusive_group()
+    where.add_argument("--out", metavar="DIR", help="write the repaired bag here (default: BAG.repaired)")
+    where.add_argument("--in-place", action="store_true",
+                       help="replace BAG by the repaired bag, keeping the original as BAG.orig")
+    repair.add_argument("--json", action="store_true", help="print the report as one JSON object")
+    p.subparsers = {"info": info, "repair": repair}
     return p
 
 
@@ -121,6 +151,49 @@ def cmd_info(args) -> int:
     return 0
 
 
+def format_repair(report) -> str:
+    lines = [f"{report.source} -> {report.output}: {report.message_count} messages on "
+             f"{len(report.topic_counts)} topics, {report.seconds:.2f} s"]
+    for f in report.files:
+        state = "complete" if f.complete else "no footer (truncated)"
+        lines.append(f"  {f.name}: {f.size_bytes} bytes, {state}; {f.chunks} intact chunks, {f.messages} messages kept")
+        dropped = [(f.chunks_dropped, "damaged chunks"), (f.messages_dropped_known, "messages known lost"),
+                   (f.records_dropped, "damaged or unknown records"),
+                   (f.trailing_bytes_dropped, "trailing bytes of an incomplete record")]
+        for count, what in dropped:
+            if count:
+                lines.append(f"    dropped: {count} {what}")
+        for note in f.notes:
+            lines.append(f"    {note}")
+    for problem in report.problems:
+        lines.append(f"  note: {problem}")
+    lines.append("nothing was lost" if not report.lost else "some data was dropped (above)")
+    return "\n".join(lines)
+
+
+def cmd_repair(args) -> int:
+    from glider_mission.bag.reader import BagNotFoundError
+    from glider_mission.bag.repair import repair_bag
+    from glider_mission.bag.writer import BagExistsError
+
+    try:
+        report = repair_bag(args.bag, args.out, in_place=args.in_place)
+    except (BagNotFoundError, BagExistsError) as err:
+        sys.stderr.write(f"{PROG} repair: {err}\n")
+        return 2
+    except OSError as err:
+        sys.stderr.write(f"{PROG} repair: {args.bag}: cannot write the repaired bag: {err} (nothing left behind)\n")
+        return 1
+    if args.json:
+        print(json.dumps(report.to_json_dict(), sort_keys=True))
+    else:
+        print(format_repair(report))
+    if report.lost:
+        sys.stderr.write(f"{PROG} repair: {args.bag}: some data was dropped; the rest is in {report.output}\n")
+        return 3
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     argv = sys.argv[1:] if argv is None else argv
@@ -135,8 +208,17 @@ def main(argv: list[str] | None = None) -> int:
             parser.subparsers[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
     except SystemExit as exc:
         return int(exc.code or 0)
-    if args.command == "info":
-        return cmd_info(args)
+    try:
+        if args.command == "info":
+            return cmd_info(args)
+        if args.command == "repair":
+            return cmd_repair(args)
+    except BrokenPipeError:  # `bag.sh info BAG | head`
+        try:
+            sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - no flush error at exit
+        except OSError:
+            pass
+        return 0
     return 2  # pragma: no cover - argparse refuses other commands
 
 

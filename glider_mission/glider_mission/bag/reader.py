@@ -5,7 +5,9 @@ records and attachments, and whether the MCAP file is complete. A recorder kille
 leaves an MCAP without summary and footer; the mcap library's reader raises on such a
 file, so bag_info() checks the end of the file first and then says "truncated, run
 `bag.sh repair`" (BagInfo.truncated), counting what the complete chunks hold, instead of
-raising. iter_messages() reads a complete bag in log-time order.
+raising. iter_messages() reads a complete bag in log-time order, checking chunk CRCs: a
+damaged chunk ends it with BagDamagedError ("damaged, run `bag.sh repair`") after the
+messages before it, never with garbage or the library's own exception.
 """
 
 from __future__ import annotations
@@ -23,10 +25,12 @@ from mcap.reader import make_reader
 from mcap.records import Channel, Chunk, Footer, Header, Message, Metadata, Schema, Statistics
 from mcap.stream_reader import StreamReader, breakup_chunk
 
-from glider_mission.bag.writer import METADATA_FILE, ROSBAG2_METADATA_RECORD, BagError, parse_offered_qos_profiles
+from glider_mission.bag.writer import (METADATA_FILE, ROSBAG2_METADATA_RECORD, YAML_LOADER, BagError,
+                                       parse_offered_qos_profiles)
 
 MCAP_MAGIC = bytes([137, 77, 67, 65, 80, 48, 13, 10])
 TRUNCATED_HINT = "truncated, run `bag.sh repair`"
+DAMAGED_HINT = "damaged, run `bag.sh repair`"
 
 
 class BagNotFoundError(BagError, FileNotFoundError):
@@ -35,6 +39,11 @@ class BagNotFoundError(BagError, FileNotFoundError):
 
 class BagTruncatedError(BagError):
     """The bag's MCAP file is incomplete (no summary/footer); it needs `bag.sh repair`."""
+
+
+class BagDamagedError(BagTruncatedError):
+    """The bag's MCAP file is complete but a chunk or index in it is damaged (CRC, data); it
+    needs `bag.sh repair` too (a BagTruncatedError, so that callers handling that handle this)."""
 
 
 @dataclass(frozen=True)
@@ -143,7 +152,7 @@ def _load_metadata_yaml(directory: pathlib.Path) -> tuple[dict | None, list[str]
     if not path.is_file():
         return None, []
     try:
-        loaded = yaml.safe_load(path.read_text(encoding="utf-8"))
+        loaded = yaml.load(path.read_text(encoding="utf-8"), Loader=YAML_LOADER)
         info = loaded["rosbag2_bagfile_information"]
         if not isinstance(info, dict):
             raise TypeError("rosbag2_bagfile_information is not a mapping")
@@ -383,7 +392,7 @@ def _iter_file(path: pathlib.Path, topics: list[str] | None, decode: bool) -> It
         from mcap_ros2.decoder import DecoderFactory
         factories = [DecoderFactory()]
     with open(path, "rb") as f:
-        reader = make_reader(f, decoder_factories=factories)
+        reader = make_reader(f, decoder_factories=factories, validate_crcs=True)
         if decode:
             for schema, channel, message, value in reader.iter_decoded_messages(topics=topics, log_time_order=True):
                 yield BagMessage(channel.topic, schema.name if schema else "", message.log_time,
@@ -409,8 +418,19 @@ def iter_messages(directory: os.PathLike | str, *, topics: Iterable[str] | None 
         if reason:
             raise BagTruncatedError(f"{path}: {TRUNCATED_HINT} ({reason})")
     wanted = sorted(topics) if topics is not None else None
-    streams = [_iter_file(p, wanted, decode) for p in files]
+    streams = [_guarded(path, p, _iter_file(p, wanted, decode)) for p in files]
     if len(streams) == 1:
         yield from streams[0]
     else:
         yield from heapq.merge(*streams, key=lambda m: m.log_time_ns)
+
+
+def _guarded(directory: pathlib.Path, path: pathlib.Path, stream: Iterator[BagMessage]) -> Iterator[BagMessage]:
+    """The messages of ``stream``; any error of the mcap reader (a damaged chunk, summary or index)
+    becomes BagDamagedError. The messages yielded before it are those of the intact chunks read so far."""
+    try:
+        yield from stream
+    except BagError:
+        raise
+    except Exception as err:  # noqa: BLE001 - CRCValidationError, zstd/lz4 errors, struct/KeyError on bad indexes
+        raise BagDamagedError(f"{directory}: {DAMAGED_HINT} ({path.name}: {type(err).__name__}: {err})") from err

@@ -14,7 +14,9 @@ The bag is a directory, as ``ros2 bag record -s mcap`` leaves it:
 Durability: every completed chunk is written and fsync'ed at once, as are metadata records
 and attachments; flush() closes the open chunk early. A process killed (SIGKILL) loses at
 most the open chunk, and leaves an MCAP without summary and footer ("truncated"; no
-metadata.yaml), which ``bag.sh repair`` is meant to finish.
+metadata.yaml), which ``bag.sh repair`` (bag/repair.py) finishes. Every chunk carries the CRC
+of its uncompressed records, every attachment its CRC, the data-end record the CRC of the
+whole data section, the footer that of the summary, so damage is detected, not read as data.
 
 Every public method takes one lock, so subscription callbacks on several executor threads
 may write concurrently.
@@ -41,6 +43,8 @@ SCHEMA_ENCODING = "ros2msg"
 MESSAGE_ENCODING = "cdr"
 # rosbag2 keeps its own BagMetadata in an MCAP metadata record of this name.
 ROSBAG2_METADATA_RECORD = "rosbag2"
+# libyaml's loader when PyYAML has it (10x faster on a bag's many QoS strings), else the pure-Python one.
+YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 COMPRESSIONS = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
 DEFAULT_CHUNK_SIZE = 1024 * 1024
 
@@ -118,7 +122,7 @@ def parse_offered_qos_profiles(text: str) -> list[dict]:
     """The profiles of an ``offered_qos_profiles`` string ('' -> [])."""
     if not text.strip():
         return []
-    loaded = yaml.safe_load(text)
+    loaded = yaml.load(text, Loader=YAML_LOADER)
     if not isinstance(loaded, list) or not all(isinstance(p, dict) and set(_QOS_KEYS) <= set(p) for p in loaded):
         raise ValueError(f"offered_qos_profiles is not a YAML sequence of QoS profiles: {text[:200]!r}")
     return loaded
@@ -160,6 +164,68 @@ def _check_str_map(what: str, data: Mapping) -> dict[str, str]:
     return dict(data)
 
 
+@dataclass(frozen=True)
+class TopicCount:
+    """One entry of metadata.yaml's topics_with_message_count."""
+
+    name: str
+    type_name: str
+    serialization_format: str
+    offered_qos_profiles: list[dict]
+    type_description_hash: str
+    message_count: int
+
+
+def bag_metadata(relative_file_paths: Sequence[str], topics: Sequence[TopicCount], *, start_ns: int | None,
+                 end_ns: int, custom_data: Mapping[str, str], file_counts: Sequence[tuple[int | None, int, int]] = ()
+                 ) -> dict:
+    """The rosbag2 Jazzy BagMetadata (metadata.yaml's body) of a bag: topics sorted by name;
+    ``start_ns`` None when there is no message. ``file_counts`` gives per file (start_ns or None,
+    end_ns, message_count); by default the single file holds everything."""
+    start = start_ns if start_ns is not None else 0
+    duration = end_ns - start if start_ns is not None else 0
+    total = sum(t.message_count for t in topics)
+    if not file_counts:
+        file_counts = [(start_ns, end_ns, total)] * len(relative_file_paths)
+    files = []
+    for path, (f_start, f_end, f_count) in zip(relative_file_paths, file_counts):
+        files.append({"path": str(path), "starting_time": {"nanoseconds_since_epoch": f_start or 0},
+                      "duration": {"nanoseconds": f_end - f_start if f_start is not None else 0},
+                      "message_count": int(f_count)})
+    return {
+        "version": METADATA_VERSION,
+        "storage_identifier": STORAGE_IDENTIFIER,
+        "duration": {"nanoseconds": duration},
+        "starting_time": {"nanoseconds_since_epoch": start},
+        "message_count": total,
+        "topics_with_message_count": [
+            {"topic_metadata": {"name": t.name, "type": t.type_name, "serialization_format": t.serialization_format,
+                                "offered_qos_profiles": list(t.offered_qos_profiles),
+                                "type_description_hash": t.type_description_hash},
+             "message_count": int(t.message_count)}
+            for t in sorted(topics, key=lambda t: t.name)],
+        "compression_format": "",
+        "compression_mode": "",
+        "relative_file_paths": [str(p) for p in relative_file_paths],
+        "files": files,
+        "custom_data": dict(custom_data),
+        "ros_distro": ROS_DISTRO,
+    }
+
+
+def write_metadata_yaml(directory: pathlib.Path, metadata: dict) -> None:
+    """metadata.yaml atomically: a temporary file, fsync'ed, renamed, the directory fsync'ed."""
+    text = yaml.safe_dump({"rosbag2_bagfile_information": metadata}, sort_keys=False, default_flow_style=False)
+    target = directory / METADATA_FILE
+    tmp = directory / f".{METADATA_FILE}.tmp"
+    with open(tmp, "w", encoding="utf-8") as f:
+        f.write(text)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, target)
+    _fsync_dir(directory)
+
+
 class BagWriter:
     """Writes one rosbag2 directory (MCAP storage). See the module docstring for the layout.
 
@@ -185,7 +251,8 @@ class BagWriter:
         self._lock = threading.Lock()
         self._file = open(self.mcap_path, "xb")
         self._synced_position = 0
-        self._writer = Writer(self._file, chunk_size=chunk_size, compression=COMPRESSIONS[compression])
+        self._writer = Writer(self._file, chunk_size=chunk_size, compression=COMPRESSIONS[compression],
+                             enable_crcs=True, enable_data_crcs=True)  # chunk, attachment, summary, data CRCs
         self._writer.start(profile=PROFILE, library=_library())
         self._schemas: dict[str, int] = {}
         self._topics: dict[str, _Topic] = {}
@@ -298,29 +365,11 @@ class BagWriter:
 
     def _bag_metadata(self) -> dict:
         """The rosbag2 BagMetadata of what has been written so far (metadata.yaml's body)."""
-        start = self._start_ns if self._start_ns is not None else 0
-        duration = self._end_ns - start if self._start_ns is not None else 0
-        relative = self.mcap_path.name
-        return {
-            "version": METADATA_VERSION,
-            "storage_identifier": STORAGE_IDENTIFIER,
-            "duration": {"nanoseconds": duration},
-            "starting_time": {"nanoseconds_since_epoch": start},
-            "message_count": self._message_count,
-            "topics_with_message_count": [
-                {"topic_metadata": {"name": t.name, "type": t.type_name, "serialization_format": MESSAGE_ENCODING,
-                                    "offered_qos_profiles": t.offered_qos_profiles,
-                                    "type_description_hash": t.type_description_hash},
-                 "message_count": t.message_count}
-                for _, t in sorted(self._topics.items())],
-            "compression_format": "",
-            "compression_mode": "",
-            "relative_file_paths": [relative],
-            "files": [{"path": relative, "starting_time": {"nanoseconds_since_epoch": start},
-                       "duration": {"nanoseconds": duration}, "message_count": self._message_count}],
-            "custom_data": dict(self._custom_data),
-            "ros_distro": ROS_DISTRO,
-        }
+        return bag_metadata(
+            [self.mcap_path.name],
+            [TopicCount(t.name, t.type_name, MESSAGE_ENCODING, t.offered_qos_profiles, t.type_description_hash,
+                        t.message_count) for t in self._topics.values()],
+            start_ns=self._start_ns, end_ns=self._end_ns, custom_data=self._custom_data)
 
     def close(self) -> BagSummary:
         """Finish the MCAP (last chunk, summary, footer), fsync it, then write metadata.yaml
@@ -336,16 +385,7 @@ class BagWriter:
             self._file.flush()
             os.fsync(self._file.fileno())
             self._file.close()
-            text = yaml.safe_dump({"rosbag2_bagfile_information": metadata}, sort_keys=False,
-                                  default_flow_style=False)
-            target = self.directory / METADATA_FILE
-            tmp = self.directory / f".{METADATA_FILE}.tmp"
-            with open(tmp, "w", encoding="utf-8") as f:
-                f.write(text)
-                f.flush()
-                os.fsync(f.fileno())
-            os.replace(tmp, target)
-            _fsync_dir(self.directory)
+            write_metadata_yaml(self.directory, metadata)
             self._closed = True
             self._summary = BagSummary(
                 directory=self.directory, mcap_path=self.mcap_path, message_count=self._message_count,

@@ -33,7 +33,7 @@ import signal
 import sys
 import time
 
-from glider_mission.bag.reader import BagNotFoundError, BagTruncatedError, bag_info, iter_messages
+from glider_mission.bag.reader import BagDamagedError, BagNotFoundError, BagTruncatedError, bag_info, iter_messages
 from glider_mission.bag.writer import INFINITE_DURATION
 
 PROG = "replay.sh"
@@ -383,6 +383,9 @@ def main(argv: list[str] | None = None) -> int:
             sys.stderr.write(f"{PROG}: {args.bag}: no topic to replay\n")
             return 1
         return replayer.run()
+    except BagDamagedError as err:  # a chunk failed its CRC mid-replay: what came before it was replayed
+        sys.stderr.write(f"{PROG}: {args.bag}: damaged, run bag.sh repair {args.bag} ({err})\n")
+        return 3
     except BagTruncatedError:
         sys.stderr.write(f"{PROG}: {truncated_message(args.bag)}\n")
         return 3
