@@ -341,8 +341,9 @@ def _arrays_from_messages(path, n, dt, t_start, states, commands, announcements,
         "state/current_mps": np.array([[[states[g][k].current_mps.x, states[g][k].current_mps.y,
                                          states[g][k].current_mps.z] for g in range(n)] for k in range(k_count)]),
     }
-    # The bag has no final state s_T after the last command: the steps are 0 .. K-2, whose
-    # commands lead to the recorded states s_1 .. s_{K-1}.
+    # States s_0 .. s_{K-1} (the simulator publishes the final state after the last step):
+    # the steps are 0 .. K-2, whose commands lead to s_1 .. s_{K-1}. A bag of an older
+    # simulator, without the final state, gives a series one step shorter than its log.
     steps = k_count - 1
     float_cols = {"pitch_cmd_rad": "pitch_cmd_rad", "buoyancy_cmd_ml": "buoyancy_cmd_ml",
                   "heading_cmd_rad": "heading_cmd_rad", "crab_angle_rad": "crab_angle_rad", "rui": "rui",
@@ -409,9 +410,8 @@ def arrays_from_bag(bag_dir: os.PathLike | str):
 
     Notes
     -----
-    The bag has no state after the last command, so the series ends one step before the
-    record of the same run (s_{T-1} instead of s_T): the indicators may differ from the
-    record's by that last step.
+    The simulator publishes the final state s_T after the last step, so the series is the
+    record's. (Bags written before it did end at s_{T-1}, one step short.)
 
     Raises
     ------

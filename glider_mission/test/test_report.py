@@ -112,11 +112,12 @@ def test_bag_reconstruction_equals_the_simulator_log(mission_run):
     arrays, scenario = arrays_from_bag(mission_run / "bag")
     log = np.load(mission_run / "simulator_log.npz")
     k = arrays["state/t_s"].shape[0]
-    assert k == 150 and scenario.formation.glider_count == 3
+    # s_0 .. s_T: the simulator publishes the final state too, so nothing is cut off.
+    assert k == 151 and scenario.formation.glider_count == 3
     for name in ("state/x_m", "state/y_m", "state/depth_m", "state/energy_j", "state/t_s"):
-        np.testing.assert_array_equal(arrays[name], log[name][:k], err_msg=name)
-    np.testing.assert_array_equal(arrays["control/mode"], log["control/mode"][:k - 1])
-    np.testing.assert_array_equal(arrays["leader/leader_index"], log["leader/leader_index"][:k - 1])
+        np.testing.assert_array_equal(arrays[name], log[name], err_msg=name)
+    np.testing.assert_array_equal(arrays["control/mode"], log["control/mode"])
+    np.testing.assert_array_equal(arrays["leader/leader_index"], log["leader/leader_index"])
     drops = arrays["comms/events"]
     assert drops.size > 0 and not drops["delivered"].any()
     assert set(np.unique(drops["reason"])) <= {1, 2, 3, 4}

@@ -210,13 +210,9 @@ class SimulatorNode(LockstepNode):
             self._advance(deadline_missed=True)
 
     # ---------------------------------------------------------------- lockstep
-    def _publish_step(self, resend: bool = False) -> None:
-        k = self.sim.step_index
-        t = self.sim.time_s(k)
-        stamp = stamp_of(t)
-        self.clock_pub.publish(ClockMsg(clock=stamp))
+    def _publish_states(self, k: int, stamp) -> list[bool]:
+        """Every glider's ground truth s_k on /glider_<id>/state; which gliders are in a zone."""
         st = self.sim.state
-        fixes = self.sim.fixes()
         battery = self.sim.battery_fraction()
         inside = in_any_zone(self.zones, st.x_m, st.y_m) if self.zones else [False] * self.sim.n
         for i in range(self.sim.n):
@@ -234,6 +230,17 @@ class SimulatorNode(LockstepNode):
             gs.in_silent_zone = bool(inside[i])
             gs.current_mps.x, gs.current_mps.y, gs.current_mps.z = (float(v) for v in st.current_mps[i])
             self.state_pubs[i].publish(gs)
+        return list(inside)
+
+    def _publish_step(self, resend: bool = False) -> None:
+        k = self.sim.step_index
+        t = self.sim.time_s(k)
+        stamp = stamp_of(t)
+        self.clock_pub.publish(ClockMsg(clock=stamp))
+        st = self.sim.state
+        fixes = self.sim.fixes()
+        inside = self._publish_states(k, stamp)
+        for i in range(self.sim.n):
             fx = NavigationFix()
             fx.header.stamp, fx.header.frame_id = stamp, self.params.frame_id
             fx.glider_id, fx.step_index = i + 1, k
@@ -314,6 +321,12 @@ class SimulatorNode(LockstepNode):
             self._publish_step()
 
     def _finish(self) -> None:
+        # The final state s_T too (no fix: nobody steps on it), so that a bag holds the
+        # trajectory s_0..s_T of the run's log and reports from it equal the log's.
+        k = self.sim.step_index
+        stamp = stamp_of(self.sim.time_s(k))
+        self.clock_pub.publish(ClockMsg(clock=stamp))
+        self._publish_states(k, stamp)
         out = pathlib.Path(self.params.output_dir)
         self.sim.log.arrays["leader/leader_index"] = leader_series(self.sim.steps, self.initial_leader,
                                                                    self._announcements)
