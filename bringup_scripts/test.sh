@@ -5,7 +5,7 @@ set -euo pipefail
 
 usage() {
   cat <<'EOF_USAGE'
-Usage: bringup_scripts/test.sh [--no-setup] [PYTEST_ARGS...]
+Usage: bringup_scripts/test.sh [--no-setup] [--system] [PYTEST_ARGS...]
 
 Runs bringup_scripts/setup.sh (quick when up to date), then pytest over tests/
 and the packages' test/ folders, in a ROS_DOMAIN_ID of its own: the first free
@@ -14,6 +14,8 @@ machine never cross-talk. Discovery is limited to this host (LOCALHOST).
 
 Options:
   --no-setup     do not run setup.sh first (the workspace must be built)
+  --system       run the long fault and reliability suite (tests marked `fault`,
+                 docs/reliability.md) instead of the default run, which leaves it out
   --help         show this help
   PYTEST_ARGS    passed to pytest, e.g. -k dds or tests/test_msgs_dds.py
 
@@ -23,10 +25,12 @@ EOF_USAGE
 }
 
 run_setup=1
+marker_expr="not fault"
 pytest_args=()
 for arg in "$@"; do
   case "$arg" in
     --no-setup) run_setup=0 ;;
+    --system) marker_expr="fault" ;;
     -h|--help) usage; exit 0 ;;
     *) pytest_args+=("$arg") ;;
   esac
@@ -64,7 +68,7 @@ echo "[test] ROS_DOMAIN_ID=$ROS_DOMAIN_ID (locked for this run), discovery LOCAL
 set +e
 # -P: keep the repository root off sys.path, or its package folders (glider_plant/ ...) would
 # shadow the installed packages as namespace packages.
-python -P -m pytest "${pytest_args[@]}"
+python -P -m pytest -m "$marker_expr" "${pytest_args[@]+"${pytest_args[@]}"}"
 rc=$?
 set -e
 exit "$rc"
