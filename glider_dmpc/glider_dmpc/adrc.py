@@ -419,6 +419,85 @@ def propagate_observers(eso: np.ndarray, td: np.ndarray, y_start: np.ndarray, y_
     return z, x, steps
 
 
+def fhan_scalar(x1: float, x2: float, r: float, h0: float) -> float:
+    """:func:`fhan` for Python floats, bit for bit (the fast path of the controller's inner loop).
+
+    The same operations in the same order as the array version: every branch of
+    ``np.where`` there is one IEEE operation per element, and sqrt is correctly rounded
+    in numpy and in ``math`` alike. ``np.sign`` is applied only where |y| > d0 > 0 and
+    |a| > d > 0, i.e. to non-zero values, so a multiplication by +-1 (exact) replaces it.
+    NaN takes the second branch of each ``where`` in both versions (comparisons with NaN
+    are false), so non-finite inputs give NaN in both.
+
+    Parameters
+    ----------
+    x1, x2 : float
+        Tracking error and its rate (normalised units).
+    r, h0 : float
+        Speed and filter factors (> 0).
+
+    Returns
+    -------
+    float
+        Acceleration in [-r, r] (NaN for NaN inputs).
+    """
+    d = r * h0
+    d0 = h0 * d
+    y = x1 + h0 * x2
+    if abs(y) > d0:
+        a0 = math.sqrt(d * d + 8.0 * r * abs(y))
+        a = x2 + 0.5 * (a0 - d) * (1.0 if y > 0.0 else -1.0)
+    else:
+        a = x2 + y / h0
+    if abs(a) > d:
+        return -r * (1.0 if a > 0.0 else -1.0)
+    return -r * a / d
+
+
+def propagate_observers_scalar(eso: np.ndarray, td: np.ndarray, y_start: np.ndarray, y_end: np.ndarray,
+                               v_start: np.ndarray, v_end: np.ndarray, control: np.ndarray, duration: float,
+                               params: AdrcParameters) -> tuple[np.ndarray, np.ndarray, int]:
+    """:func:`propagate_observers` in plain Python floats, bit for bit (what ``adrc_step`` runs).
+
+    The array version spends its time in numpy's per-call overhead on (C,)-element
+    arrays (about ten Euler steps per control step, a dozen ufunc calls each); this one
+    runs the identical scalar recurrence channel by channel, each operation in the same
+    order, so the results are equal to the last bit (``test_dmpc_adrc`` checks it on
+    random inputs). Parameters and returns as :func:`propagate_observers`.
+    """
+    steps = int(math.ceil(duration / params.integration_step - 1e-9)) if duration > 0.0 else 0
+    z_out = np.array(eso, dtype=float, copy=True)
+    x_out = np.array(td, dtype=float, copy=True)
+    if steps == 0:
+        return z_out, x_out, 0
+    h = duration / steps
+    b1, b2, b3, b0 = params.eso_beta1, params.eso_beta2, params.eso_beta3, params.control_gain_b0
+    r, h0 = params.td_speed_factor, params.td_filter_factor
+    # h * b3 first, as the array version's ``h * b3 * e`` (a scalar product, then the array).
+    hb3 = h * b3
+    fracs = [i / steps for i in range(steps)]
+    y_s, y_e = np.asarray(y_start, dtype=float).tolist(), np.asarray(y_end, dtype=float).tolist()
+    v_s, v_e = np.asarray(v_start, dtype=float).tolist(), np.asarray(v_end, dtype=float).tolist()
+    u_all = np.asarray(control, dtype=float).tolist()
+    z_rows, x_rows = z_out.tolist(), x_out.tolist()
+    for c in range(len(z_rows)):
+        z0, z1, z2 = z_rows[c]
+        x0, x1 = x_rows[c]
+        ys, vs = y_s[c], v_s[c]
+        dy = y_e[c] - ys
+        dv = v_e[c] - vs
+        bu = b0 * u_all[c]
+        for frac in fracs:
+            e = z0 - (ys + frac * dy)
+            z0, z1, z2 = z0 + h * (z1 - b1 * e), z1 + h * (z2 - b2 * e + bu), z2 - hb3 * e
+            acc = fhan_scalar(x0 - (vs + frac * dv), x1, r, h0)
+            x0, x1 = x0 + h * x1, x1 + h * acc
+        z_rows[c] = [z0, z1, z2]
+        x_rows[c] = [x0, x1]
+    return (np.array(z_rows, dtype=float).reshape(z_out.shape), np.array(x_rows, dtype=float).reshape(x_out.shape),
+            steps)
+
+
 def nlsef_control(eso: np.ndarray, td: np.ndarray, params: AdrcParameters) -> tuple[np.ndarray, np.ndarray]:
     """NLSEF and disturbance compensation (normalised units).
 
@@ -523,8 +602,8 @@ def adrc_step(state: AdrcState | None, t_s: float, position_east_m: float, posit
     if reason:
         eso, td = _initial_observers(y, v)
     else:
-        eso, td, steps = propagate_observers(state.eso, state.td, state.measurement, y, state.reference, v,
-                                             state.applied_control, (t_s - state.t_s) / p.time_scale_s, p)
+        eso, td, steps = propagate_observers_scalar(state.eso, state.td, state.measurement, y, state.reference, v,
+                                                    state.applied_control, (t_s - state.t_s) / p.time_scale_s, p)
         if not (np.all(np.isfinite(eso)) and np.all(np.isfinite(td))):
             reason = "non_finite"
             eso, td = _initial_observers(y, v)

@@ -7,6 +7,7 @@ import math
 import numpy as np
 
 _TWO_PI = 2.0 * math.pi
+_PI = math.pi
 
 
 def wrap_to_pi(angle_rad: np.ndarray | float) -> np.ndarray | float:
@@ -27,6 +28,10 @@ def wrap_to_pi(angle_rad: np.ndarray | float) -> np.ndarray | float:
     ``ControlCommand.heading_cmd_rad`` is documented on (-pi, pi]; numpy's
     remainder alone gives [-pi, pi), so -pi is mapped to +pi explicitly.
     """
+    if type(angle_rad) is float and -_PI < angle_rad <= _PI:
+        # Commonest call of all (commands, guidance): a Python float already in range is
+        # returned as is, exactly what the scalar path below does, with one type test.
+        return angle_rad
     if isinstance(angle_rad, (float, int)) and not isinstance(angle_rad, bool):
         # Scalar fast path (the controllers call this a dozen times per step): the same
         # arithmetic as the array path below, without numpy's per-call overhead.

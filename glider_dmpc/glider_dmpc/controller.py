@@ -396,8 +396,18 @@ class FormationController:
         self._prev_frame: tuple[float, np.ndarray] | None = None  # (course, nominal ground velocity)
         self._prev_input_dev = np.zeros(2)
         self._last_heading_cmd: float | None = None
+        self._step_times_cache: tuple[float, np.ndarray] | None = None
 
     # --- helpers -------------------------------------------------------------------------
+    def _step_times(self, dt: float) -> np.ndarray:
+        """arange(Np + 1) * dt (s), computed once per dt (read-only: shared between steps)."""
+        cached = self._step_times_cache
+        if cached is None or cached[0] != dt:
+            times = np.arange(self.horizon + 1) * dt
+            times.flags.writeable = False
+            cached = self._step_times_cache = (dt, times)
+        return cached[1]
+
     def _to_track(self, p_enu: np.ndarray) -> np.ndarray:
         return self._track_rotation.T @ (np.asarray(p_enu, dtype=float) - self._origin)
 
@@ -406,11 +416,15 @@ class FormationController:
         if prev is None or fix.t_s <= prev.t_s:
             return
         dt = fix.t_s - prev.t_s
-        ground = np.array([fix.x_m - prev.x_m, fix.y_m - prev.y_m]) / dt
-        water = 0.5 * (prev.speed_mps * np.array([math.cos(prev.heading_rad), math.sin(prev.heading_rad)])
-                       + fix.speed_mps * np.array([math.cos(fix.heading_rad), math.sin(fix.heading_rad)]))
+        # Per component in Python floats: the same IEEE operations in the same order as the
+        # (2,)-array form current + alpha (ground - water - current), without six tiny arrays.
+        ground_e = (fix.x_m - prev.x_m) / dt
+        ground_n = (fix.y_m - prev.y_m) / dt
+        water_e = 0.5 * (prev.speed_mps * math.cos(prev.heading_rad) + fix.speed_mps * math.cos(fix.heading_rad))
+        water_n = 0.5 * (prev.speed_mps * math.sin(prev.heading_rad) + fix.speed_mps * math.sin(fix.heading_rad))
         alpha = min(1.0, dt / self.config.current_filter_time_s)
-        self._current = self._current + alpha * (ground - water - self._current)
+        c_e, c_n = self._current.tolist()
+        self._current = np.array([c_e + alpha * (ground_e - water_e - c_e), c_n + alpha * (ground_n - water_n - c_n)])
 
     def _slot_positions(self, k: int, p_own: np.ndarray, leader_index: int,
                         leader: SharedTrajectory | None) -> tuple[np.ndarray, int]:
@@ -512,8 +526,9 @@ class FormationController:
         # nominal ground velocity (speed v0 along the course plus the own current estimate).
         heading_rot = _rotation(heading_cmd)
         ground_nominal = v0 * heading_rot[:, 0] + current
-        steps = np.arange(self.horizon + 1)
-        p_nominal = p_own + np.outer(steps * dt, ground_nominal)
+        # np.outer(times, g) is the elementwise product times[:, None] * g; the step times
+        # are the same every step (cached on first use for this dt).
+        p_nominal = p_own + self._step_times(dt)[:, None] * ground_nominal
         x_dev = np.array([0.0, 0.0, float(wrap_to_pi(fix.heading_rad - heading_cmd)), fix.speed_mps - v0])
 
         # Observer: the measured motion over the last step, in the last step's frame.
@@ -524,7 +539,10 @@ class FormationController:
             x_meas = np.array([moved[0], moved[1], float(wrap_to_pi(fix.heading_rad - prev_course)),
                                fix.speed_mps - v0])
             updated = self.observer.update(self._observer_state, x_meas, self._prev_input_dev)
-            self._observer_state = dataclasses.replace(updated, x_prev=x_dev.copy())
+            # dataclasses.replace without its field introspection (one call per glider and step).
+            self._observer_state = ObserverState(d_hat=updated.d_hat, x_prev=x_dev.copy(), u_prev=updated.u_prev,
+                                                 initialised=updated.initialised,
+                                                 last_update_ok=updated.last_update_ok)
         elif f.disturbance_observer and not self._observer_state.initialised:
             self._observer_state = self.observer.update(self._observer_state, x_dev, self._prev_input_dev)
         d_hat = self._observer_state.d_hat if f.disturbance_observer else np.zeros(4)
@@ -533,7 +551,10 @@ class FormationController:
         drift_end = p_own + (fix.speed_mps * np.array([math.cos(fix.heading_rad), math.sin(fix.heading_rad)])
                              + current) * self.horizon * dt
         e_p = abs(self._to_track(slots[-1])[1] - self._to_track(drift_end)[1])
-        rui = float(rui_value(e_p, float(np.hypot(*current)), cfg.rui))
+        c_e, c_n = current.tolist()
+        # np.hypot on the two float64 components, as np.hypot(*current) (numpy's hypot, not
+        # math.hypot, whose rounding may differ).
+        rui = float(rui_value(e_p, float(np.hypot(c_e, c_n)), cfg.rui))
         in_zone = any(bool(zone.contains(fix.x_m, fix.y_m)) for zone in plan.silent_zones)
         decision = decide_mode(self._mode_state, fix.t_s, in_zone, rui, reachable, self.mode_params)
 
@@ -554,10 +575,12 @@ class FormationController:
         command = out.command
         self._last_heading_cmd = command.heading_cmd_rad
         self._prev_fix = fix
-        self._prev_frame = (command.heading_cmd_rad, v0 * _rotation(command.heading_cmd_rad)[:, 0] + current)
+        # v0 [cos, sin] + current per component: the first column of _rotation, elementwise.
+        psi_cmd = command.heading_cmd_rad
+        self._prev_frame = (psi_cmd, np.array([v0 * math.cos(psi_cmd) + c_e, v0 * math.sin(psi_cmd) + c_n]))
         self._prev_input_dev = np.array([command.pitch_cmd_rad - NOMINAL_PITCH_RAD,
                                          (command.buoyancy_cmd_ml - NOMINAL_TRIM_ML) / 1000.0])
-        if not np.all(np.isfinite(predicted)):
+        if not np.isfinite(predicted).all():
             predicted = p_nominal
         return ControllerOutput(command=command, mode=out.mode, transition_from_mode=out.transition_from_mode,
                                 transition_fraction=float(out.transition_fraction), rui=rui,

@@ -98,7 +98,8 @@ class DisturbanceObserver:
         """
         x = np.asarray(x_dev, dtype=float).reshape(STATE_DIM)
         u = np.asarray(u_applied_dev, dtype=float).reshape(INPUT_DIM)
-        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(u))):
+        # Method form of np.all (same reduction, without the dispatch wrapper): once per glider and step.
+        if not (np.isfinite(x).all() and np.isfinite(u).all()):
             return ObserverState(d_hat=state.d_hat, x_prev=state.x_prev, u_prev=state.u_prev,
                                  initialised=state.initialised, last_update_ok=False)
         if not state.initialised:

@@ -674,7 +674,7 @@ class DaqpBackend(QpBackend):
         # -3 unbounded, -4 iteration limit; the others (cycling, non-convex, ...) are errors.
         if exitflag in (1, 2):
             z = np.asarray(z, dtype=float)
-            if np.all(np.isfinite(z)):
+            if np.isfinite(z).all():
                 return BackendSolution(SolverStatus.SOLVED, z.copy(), iterations, elapsed)
             status = SolverStatus.NON_FINITE
         else:

@@ -48,6 +48,11 @@ from ocean_env.silent_zones import in_any_zone
 
 CONTROLLER_TYPES = {"dmpc": "enhanced_dmpc", "mpc": "conventional_mpc", "adrc": "adrc"}
 
+# The control/* columns filled from each glider's step output (row k, one value per glider).
+_CONTROL_ROW_FIELDS = ("crab_angle_rad", "rui", "weight_scale_eta", "transition_fraction", "solve_time_s", "mode",
+                       "transition_from_mode", "solver_status", "solver_iterations", "reference_age_steps",
+                       "believed_leader", "reachable", "current_estimate_mps", "predicted_positions_m")
+
 
 @dataclass
 class StepLog:
@@ -213,6 +218,10 @@ def run_mission(scenario, steps: int | None = None, progress: Callable[[int, int
         active = np.empty(n, dtype=bool)
         entering_zone = np.zeros(n, dtype=bool)
         shared = []
+        # Per-glider values are gathered in lists and written as one row per field after the
+        # loop (14 row writes per step instead of 14 element writes per glider); the same
+        # values land in the same cells with the same casts.
+        rows = {name: [] for name in _CONTROL_ROW_FIELDS}
         for i, agent in enumerate(agents):
             fix = OwnFix(t_k, k, float(fixes.x_m[i]), float(fixes.y_m[i]), float(fixes.heading_rad[i]),
                          float(fixes.speed_mps[i]), float(fixes.pitch_rad[i]), float(fixes.trim_ml[i]))
@@ -223,20 +232,22 @@ def run_mission(scenario, steps: int | None = None, progress: Callable[[int, int
             active[i] = out.mode != Mode.DORMANT
             entering_zone[i] = step_out.entering_silent_zone
             shared.append(agent.shared_trajectory(k, out))
-            a["control/crab_angle_rad"][k, i] = cmd.crab_angle_rad
-            a["control/rui"][k, i] = out.rui
-            a["control/weight_scale_eta"][k, i] = out.weight_scale_eta
-            a["control/transition_fraction"][k, i] = out.transition_fraction
-            a["control/solve_time_s"][k, i] = out.solve_time_s
-            a["control/mode"][k, i] = int(out.mode)
-            a["control/transition_from_mode"][k, i] = int(out.transition_from_mode)
-            a["control/solver_status"][k, i] = int(out.solver_status)
-            a["control/solver_iterations"][k, i] = out.solver_iterations
-            a["control/reference_age_steps"][k, i] = out.reference_age_steps
-            a["control/believed_leader"][k, i] = step_out.believed_leader
-            a["control/reachable"][k, i] = out.reachable
-            a["control/current_estimate_mps"][k, i] = out.current_estimate_mps
-            a["control/predicted_positions_m"][k, i] = out.predicted_positions_m
+            rows["crab_angle_rad"].append(cmd.crab_angle_rad)
+            rows["rui"].append(out.rui)
+            rows["weight_scale_eta"].append(out.weight_scale_eta)
+            rows["transition_fraction"].append(out.transition_fraction)
+            rows["solve_time_s"].append(out.solve_time_s)
+            rows["mode"].append(int(out.mode))
+            rows["transition_from_mode"].append(int(out.transition_from_mode))
+            rows["solver_status"].append(int(out.solver_status))
+            rows["solver_iterations"].append(out.solver_iterations)
+            rows["reference_age_steps"].append(out.reference_age_steps)
+            rows["believed_leader"].append(step_out.believed_leader)
+            rows["reachable"].append(out.reachable)
+            rows["current_estimate_mps"].append(out.current_estimate_mps)
+            rows["predicted_positions_m"].append(out.predicted_positions_m)
+        for name, values in rows.items():
+            a["control/" + name][k] = values
         a["control/pitch_cmd_rad"][k] = pitch_cmd
         a["control/buoyancy_cmd_ml"][k] = trim_cmd
         a["control/heading_cmd_rad"][k] = heading_cmd

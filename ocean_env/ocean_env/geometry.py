@@ -20,6 +20,11 @@ def check_rectangle(rect) -> None:
 
 def rectangle_contains(rect, x_m: np.ndarray | float, y_m: np.ndarray | float) -> np.ndarray:
     """Whether points lie in the closed axis-aligned rectangle ``rect`` (broadcast shape, bool)."""
+    if type(x_m) is float and type(y_m) is float:
+        # One point as Python floats (the controllers ask this every step): the same four
+        # float64 comparisons without building 0-d arrays; np.bool_ as the array path returns.
+        return np.bool_(float(rect.x_min_m) <= x_m <= float(rect.x_max_m)
+                        and float(rect.y_min_m) <= y_m <= float(rect.y_max_m))
     x = np.asarray(x_m, dtype=float)
     y = np.asarray(y_m, dtype=float)
     return (x >= rect.x_min_m) & (x <= rect.x_max_m) & (y >= rect.y_min_m) & (y <= rect.y_max_m)
