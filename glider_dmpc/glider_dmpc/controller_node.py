@@ -30,7 +30,8 @@ from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
 from glider_dmpc.agent import Announcement, GliderAgent
 from glider_dmpc.controller import OwnFix, SharedTrajectory
 from glider_dmpc.mission_file import load_controller_mission
-from glider_msgs.msg import ControlCommand, GliderReport, InboxBatch, NavigationFix, PredictedTrajectory
+from glider_msgs.msg import (ControlCommand, GliderReport, InboxBatch, LockstepSignal, NavigationFix,
+                             PredictedTrajectory)
 from ocean_env.ros import qos, topics
 from ocean_env.ros.lifecycle import LockstepNode, run_nodes
 from ocean_env.ros.params import check_unknown_parameters
@@ -118,7 +119,10 @@ class ControllerNode(LockstepNode):
                                                     qos.CONTROL_LIVELY)
         self.report_pub = self.create_publisher(GliderReport, topics.REPORT, qos.CONTROL_LIVELY)
         self._synced = False
-        self.create_subscription(NavigationFix, topics.NAVIGATION_FIX, self._on_fix, qos.CONTROL)
+        # Asking for the simulator's lease makes Fast DDS watch it (with none asked, a killed
+        # simulator was only noticed when its participant's 20 s lease ran out).
+        self.create_subscription(NavigationFix, topics.NAVIGATION_FIX, self._on_fix, qos.CONTROL_LIVELY,
+                                 event_callbacks=self.watch_simulator(LockstepSignal))
         self.create_subscription(InboxBatch, topics.INBOX, self._on_inbox, qos.CONTROL)
 
     # Callbacks store, then step.
@@ -163,7 +167,17 @@ class ControllerNode(LockstepNode):
             if k > self._first_step:
                 batch = self._inboxes.pop(k - 1)
                 for traj in batch.trajectories:
-                    self.agent.receive_trajectory(shared_trajectory(traj))
+                    try:
+                        self.agent.receive_trajectory(shared_trajectory(traj))
+                    except ValueError as err:
+                        # A forged or corrupt prediction (NaN, a wrong id) is refused by the core;
+                        # it is skipped like a lost one (the held prediction is used) and counted,
+                        # never allowed to stop the controller or reach a command.
+                        self.rejected_trajectories += 1
+                        self.get_logger().warning(
+                            f"step {k}: prediction of glider {traj.glider_id} (step {traj.step_index}) refused: "
+                            f"{err} ({self.rejected_trajectories} refused so far)",
+                            throttle_duration_sec=10.0)
                 for ann in batch.announcements:
                     self.agent.receive_announcement(announcement(ann, self.dt_s))
             del self._fixes[k]
@@ -244,8 +258,9 @@ def main(argv: list[str] | None = None) -> int:
         del args[i:i + 2]
     if glider_ids:
         return run_nodes("controller_node",
-                         lambda: [ControllerNode(glider_id=g, namespace=f"/glider_{g}") for g in glider_ids], args)
-    return run_nodes("controller_node", lambda: [ControllerNode()], args)
+                         lambda: [ControllerNode(glider_id=g, namespace=f"/glider_{g}") for g in glider_ids], args,
+                         stop_when_exit_status=True)
+    return run_nodes("controller_node", lambda: [ControllerNode()], args, stop_when_exit_status=True)
 
 
 if __name__ == "__main__":

@@ -570,10 +570,45 @@ class LeaderElection:
         self._authority: AuthoritySwitch | None = None
         self._last_evaluation: Evaluation | None = None
 
+    def resume(self, leader_index: int, last_evaluation_index: int, last_evaluation_step: int) -> None:
+        """Continue after a restart from the newest announcement the fleet heard.
+
+        A restarted evaluator has lost its state; the fleet has not. It takes the leader of
+        the newest announcement, numbers its next evaluation after it (the gliders ignore an
+        announcement that is not newer than the one they hold) and treats that evaluation's
+        step as its last one: no INITIAL evaluation, the next PERIODIC one a period later,
+        and the leader's tenure counted from then (it may have been longer: a switch can
+        only come later, never earlier than the hysteresis allows).
+
+        Parameters
+        ----------
+        leader_index : int
+            0-based leader of the newest announcement.
+        last_evaluation_index : int
+            Its evaluation index (>= 0).
+        last_evaluation_step : int
+            The step it was made at (>= 0). The next :meth:`step` must be later.
+        """
+        if not _is_int(leader_index) or not 0 <= leader_index < self._n:
+            raise ValueError(f"LeaderElection.resume: leader_index = {leader_index!r}, allowed 0..{self._n - 1}")
+        for name, value in (("last_evaluation_index", last_evaluation_index),
+                            ("last_evaluation_step", last_evaluation_step)):
+            if not _is_int(value) or value < 0:
+                raise ValueError(f"LeaderElection.resume: {name} = {value!r}, allowed an integer >= 0")
+        self._leader = int(leader_index)
+        self._evaluation_count = int(last_evaluation_index) + 1
+        self._last_step = self._last_evaluation_step = self._tenure_start_step = int(last_evaluation_step)
+        self._exit_armed = self._loss_reported = self._manual_requested = False
+
     @property
     def config(self) -> LeaderConfig:
         """The configuration."""
         return self._config
+
+    @property
+    def last_step(self) -> int | None:
+        """The last step evaluated or resumed at (None before the first)."""
+        return self._last_step
 
     @property
     def n_gliders(self) -> int:

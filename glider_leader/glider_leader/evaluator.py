@@ -70,6 +70,18 @@ class Evaluator:
     def leader_index(self) -> int:
         return self.election.leader_index
 
+    def resume(self, leader_index: int, last_evaluation_index: int, last_evaluation_step: int) -> None:
+        """After a restart: continue from the newest announcement (``LeaderElection.resume``).
+
+        The reports and link history start empty again and fill from the next deliveries.
+        """
+        self.election.resume(leader_index, last_evaluation_index, last_evaluation_step)
+
+    @property
+    def last_step(self) -> int | None:
+        """The last step evaluated (or resumed at); None before the first."""
+        return self.election.last_step
+
     def receive_report(self, message: ReportMessage) -> None:
         """Keep the newest report of each glider (a late older one is ignored)."""
         r = message.report

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.clock import Clock, ClockType
 
 from glider_leader.election import GliderReport, LeaderConfig
 from glider_leader.evaluator import Evaluator, ReportMessage, launch_reports
@@ -93,29 +94,98 @@ class LeaderNode(LockstepNode):
         self._steps: set[int] = set()
         self._inboxes: dict[int, EvaluatorInbox] = {}
         self._next_step = 0
-        self.announcement_pub = self.create_publisher(LeaderAnnouncement, topics.LEADER_ANNOUNCEMENT, qos.LATCHED)
+        self.announcement_pub = self.create_publisher(LeaderAnnouncement, topics.LEADER_ANNOUNCEMENT,
+                                                      qos.LATCHED_LIVELY)
+        self._synced = False
         self.ack_pub = self.create_publisher(LockstepSignal, topics.ACK, qos.CONTROL)
-        self.create_subscription(LockstepSignal, topics.STEP, self._on_step, qos.CONTROL)
+        self.create_subscription(LockstepSignal, topics.STEP, self._on_step, qos.CONTROL_LIVELY,
+                                 event_callbacks=self.watch_simulator(LockstepSignal))
         self.create_subscription(EvaluatorInbox, topics.EVALUATOR_INBOX, self._on_inbox, qos.CONTROL)
+        self._wall = Clock(clock_type=ClockType.STEADY_TIME)
+        self._last_progress = self._wall.now()
+        self.create_timer(5.0, self._report_stall, clock=self._wall)
+
+    def _report_stall(self) -> None:
+        """Say what step k still waits for when nothing moved for 5 s (diagnostic, wall clock)."""
+        if (self._wall.now() - self._last_progress).nanoseconds < 5e9:
+            return
+        k = self._next_step
+        missing = [] if k in self._steps else [f"step signal {k}"]
+        if k > 0 and (k - 1) not in self._inboxes:
+            missing.append(f"evaluator inbox {k - 1}")
+        steps = f"{min(self._steps)}..{max(self._steps)}" if self._steps else "none"
+        inboxes = f"{min(self._inboxes)}..{max(self._inboxes)}" if self._inboxes else "none"
+        self.get_logger().warning(f"step {k} waits for: {', '.join(missing) or 'nothing (?)'}; held step signals "
+                                  f"{steps}, inboxes {inboxes}; synced {self._synced}")
 
     def _on_step(self, msg: LockstepSignal) -> None:
-        if msg.source == LockstepSignal.SOURCE_SIMULATOR and int(msg.step_index) >= self._next_step:
+        if msg.source == LockstepSignal.SOURCE_SIMULATOR and \
+                (not self._synced or int(msg.step_index) >= self._next_step):
             self._steps.add(int(msg.step_index))
         self._try_step()
 
     def _on_inbox(self, msg: EvaluatorInbox) -> None:
-        if int(msg.step_index) + 1 >= self._next_step:
+        if not self._synced or int(msg.step_index) + 1 >= self._next_step:
             self._inboxes[int(msg.step_index)] = msg
         self._try_step()
 
+    def _sync(self) -> bool:
+        """Where this incarnation starts: step 0, or after a restart mid-mission the oldest step
+        the transient-local history replays whose inbox k - 1 is there too, resuming from the
+        announcement that inbox says the fleet holds (docs/ros.md, "Dead nodes, restarts")."""
+        if not self._steps:
+            return False
+        k0 = min(self._steps)
+        if k0 == 0:
+            self._synced = True
+            return True
+        candidates = sorted(s for s in self._steps if (s - 1) in self._inboxes)
+        if not candidates:
+            return False
+        k0 = candidates[0]
+        self._steps = {s for s in self._steps if s >= k0}
+        self._inboxes = {s: m for s, m in self._inboxes.items() if s >= k0 - 1}
+        self._next_step = k0
+        relayed = list(self._inboxes[k0 - 1].relayed_announcements)
+        if self.rotation and relayed:
+            ann = relayed[-1]
+            self.evaluator.resume(int(ann.leader_id) - 1, int(ann.evaluation_index), int(ann.step_index))
+            self.latest_evaluation_index = int(ann.evaluation_index)
+            self.get_logger().info(f"restarted at step {k0}: the fleet follows glider {ann.leader_id} (evaluation "
+                                   f"{ann.evaluation_index} of step {ann.step_index}); continuing after it")
+        else:
+            self.get_logger().info(f"restarted at step {k0}")
+        self._synced = True
+        return True
+
     def _try_step(self) -> None:
-        while self._next_step in self._steps and (self._next_step == 0 or (self._next_step - 1) in self._inboxes):
+        if not self._synced and not self._sync():
+            return
+        while True:
             k = self._next_step
+            have_step = k in self._steps
+            have_inbox = k == 0 or (k - 1) in self._inboxes
+            if not (have_step and have_inbox):
+                # Each stream arrives in order: once a later one is here, the missing one will never
+                # come (after a restart the step and inbox histories replay separately and need not
+                # line up). Start again from the first step that has both. Never happens in a run
+                # without restarts, where every step's messages arrive.
+                step_gone = not have_step and any(s > k for s in self._steps)
+                inbox_gone = not have_inbox and any(s >= k for s in self._inboxes)
+                if k == 0 or not (step_gone or inbox_gone):
+                    return
+                self._steps = {s for s in self._steps if s > k}
+                self._inboxes = {s: m for s, m in self._inboxes.items() if s >= k}
+                self._synced = False
+                if not self._sync():
+                    return
+                continue
             self._steps.discard(k)
             if k > 0:
                 self._apply_inbox(self._inboxes.pop(k - 1))
             t_s = self.start_time_s + k * self.dt_s
-            if self.rotation:
+            last = self.evaluator.last_step
+            if self.rotation and (last is None or k > last):
                 step = self.evaluator.step(k, t_s)
                 if step.evaluation is not None:
                     self.announcement_pub.publish(announcement_message(step.evaluation, self.config, t_s,
@@ -126,6 +196,7 @@ class LeaderNode(LockstepNode):
             ack.header.stamp, ack.header.frame_id = stamp_of(t_s), self.params.frame_id
             self.ack_pub.publish(ack)
             self._next_step = k + 1
+            self._last_progress = self._wall.now()
 
     def _apply_inbox(self, msg: EvaluatorInbox) -> None:
         n = int(msg.glider_count)
@@ -139,7 +210,8 @@ class LeaderNode(LockstepNode):
 
 
 def main(argv: list[str] | None = None) -> int:
-    return run_nodes("leader_node", lambda: [LeaderNode()], argv, errors=(ScenarioError, ValueError))
+    return run_nodes("leader_node", lambda: [LeaderNode()], argv, errors=(ScenarioError, ValueError),
+                     stop_when_exit_status=True)
 
 
 if __name__ == "__main__":

@@ -488,3 +488,33 @@ def test_step_input_checks():
         LeaderElection(CFG, 3, 3)
     with pytest.raises(ValueError, match="battery_fraction"):
         GliderReport(0, 0, 0.0, 0.0, 1.2)
+
+
+def test_resume_after_a_restart_continues_as_if_never_stopped():
+    # An uninterrupted evaluator: evaluations at 0 (INITIAL), 360, 720, 1080 (PERIODIC, 1 h).
+    positions, energies, comm = [(0, 0), (100, 0), (-100, 0)], [0.5, 0.9, 0.7], np.ones(3)
+    whole = Fleet(positions, energies, comm, initial_leader=0)
+    whole.run(0, 1081)
+    # A restarted one knows only the newest announcement (the one of step 360) and flies on from 401.
+    before = [e for e in whole.evaluations if e.step_index <= 400]
+    newest = before[-1]
+    restarted = Fleet(positions, energies, comm, initial_leader=0)
+    restarted.election.resume(newest.leader, newest.evaluation_index, newest.step_index)
+    assert restarted.election.leader_index == newest.leader and restarted.election.last_step == newest.step_index
+    restarted.run(401, 1081)
+    after = [e for e in whole.evaluations if e.step_index > 400]
+    assert [(e.step_index, e.trigger, e.evaluation_index, e.leader) for e in restarted.evaluations] == \
+        [(e.step_index, e.trigger, e.evaluation_index, e.leader) for e in after]
+    assert all(e.trigger != Trigger.INITIAL for e in restarted.evaluations)
+    assert [e.evaluation_index for e in restarted.evaluations] == [2, 3]
+
+
+def test_resume_input_checks_and_no_step_into_the_past():
+    election = LeaderElection(CFG, 3, 0)
+    for args, needle in (((3, 0, 0), "leader_index"), ((0, -1, 0), "last_evaluation_index"),
+                         ((0, 0, -5), "last_evaluation_step"), ((0, 1.5, 0), "last_evaluation_index")):
+        with pytest.raises(ValueError, match=needle):
+            election.resume(*args)
+    election.resume(2, 4, 500)
+    with pytest.raises(ValueError, match="not after the previous step 500"):
+        election.step(500, 5000.0, reports_at(500, [(0, 0)] * 3, [0.5] * 3), np.ones(3), np.zeros(3, dtype=bool))

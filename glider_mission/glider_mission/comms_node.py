@@ -87,8 +87,10 @@ class CommsNode(LockstepNode):
         self.events_pub = self.create_publisher(CommsEvent, topics.COMMS_EVENTS, qos.EVENTS)
         self.ack_pub = self.create_publisher(LockstepSignal, topics.ACK, qos.CONTROL)
         self._alive = np.ones(n, dtype=bool)
+        watch = self.watch_simulator(LockstepSignal)
         for i in range(n):
-            self.create_subscription(GliderState, topics.glider_topic(i, topics.STATE), self._on_state, qos.TRUTH)
+            self.create_subscription(GliderState, topics.glider_topic(i, topics.STATE), self._on_state,
+                                     qos.TRUTH_LIVELY, **({"event_callbacks": watch} if i == 0 else {}))
             self.create_subscription(
                 PredictedTrajectory, topics.glider_topic(i, topics.PREDICTED_TRAJECTORY), self._on_trajectory,
                 qos.CONTROL_LIVELY,
@@ -96,7 +98,15 @@ class CommsNode(LockstepNode):
                                                        use_default_callbacks=False))
             self.create_subscription(GliderReport, topics.glider_topic(i, topics.REPORT), self._on_report,
                                      qos.CONTROL_LIVELY)
-        self.create_subscription(LeaderAnnouncement, topics.LEADER_ANNOUNCEMENT, self._on_announcement, qos.LATCHED)
+        # The leader evaluator's liveliness (its announcements are lively): while it is gone the
+        # channel does not wait for its acknowledgements and relays the newest announcement it
+        # holds, so the gliders keep the last leader; a restarted evaluator is waited for again.
+        self._leader_alive = True
+        self.leader_liveliness_events: list[tuple[int, bool]] = []
+        self.create_subscription(LeaderAnnouncement, topics.LEADER_ANNOUNCEMENT, self._on_announcement,
+                                 qos.LATCHED_LIVELY,
+                                 event_callbacks=SubscriptionEventCallbacks(liveliness=self._on_leader_liveliness,
+                                                                            use_default_callbacks=False))
         self.create_subscription(LockstepSignal, topics.ACK, self._on_ack, qos.CONTROL)
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         self._last_progress = self._wall.now()
@@ -167,11 +177,32 @@ class CommsNode(LockstepNode):
                                    f"{'its messages are relayed again' if alive else 'dropped as NODE_DOWN'}")
             self._try_route()
 
+    def _on_leader_liveliness(self, status) -> None:
+        alive = liveliness_transition(status)
+        if alive is None or alive == self._leader_alive or not self.rotation:
+            return
+        self._leader_alive = alive
+        self.leader_liveliness_events.append((self._next_step, alive))
+        if alive:
+            self.get_logger().info(f"step {self._next_step}: the leader evaluator is alive again: its "
+                                   "acknowledgements are awaited again")
+        else:
+            self.get_logger().warning(f"step {self._next_step}: the leader evaluator is not alive (liveliness "
+                                      f"lease {qos.LIVELINESS_LEASE_S:g} s ran out): relaying the newest "
+                                      "announcement, not waiting for it")
+        self._try_route()
+
+    def _newest_announcement(self) -> LeaderAnnouncement | None:
+        return self._announcements[max(self._announcements)] if self._announcements else None
+
     def _ready(self, slot: _Step) -> bool:
         # A controller that is not alive is not waited for: its messages are NODE_DOWN drops.
         alive = self._alive
         if not slot.have_state.all() or any(t is None for t, a in zip(slot.trajectories, alive) if a):
             return False
+        if self.rotation and not self._leader_alive:
+            # Nobody to wait for: route with the newest announcement held.
+            return not any(r is None for r, a in zip(slot.reports, alive) if a)
         if slot.leader_ack is None:
             return False
         if self.rotation:
@@ -196,8 +227,11 @@ class CommsNode(LockstepNode):
         up = np.array([bool(a) and t is not None for a, t in zip(self._alive, slot.trajectories)])
         routing = self.router.route(k, slot.positions, None if up.all() else up)
         traj = routing.trajectories
-        latest = int(slot.leader_ack.latest_evaluation_index)
-        announcement = self._announcements.get(latest) if latest >= 0 else None
+        if slot.leader_ack is not None and self._leader_alive:
+            latest = int(slot.leader_ack.latest_evaluation_index)
+            announcement = self._announcements.get(latest) if latest >= 0 else None
+        else:
+            announcement = self._newest_announcement()
         ann_ok = routing.announcement_delivered(n)
         for j in range(n):
             batch = InboxBatch(step_index=k, destination_id=j + 1)
@@ -212,6 +246,9 @@ class CommsNode(LockstepNode):
                          if slot.reports[i] is not None]
         inbox.trajectory_attempted = [bool(v) for v in traj.attempted.ravel()]
         inbox.trajectory_delivered = [bool(v) for v in traj.delivered.ravel()]
+        newest = self._newest_announcement()
+        if newest is not None:
+            inbox.relayed_announcements = [newest]
         self.evaluator_pub.publish(inbox)
         for step, kind, src, dst, delivered, reason, distance in routing.event_rows():
             if delivered:
@@ -236,7 +273,8 @@ class CommsNode(LockstepNode):
 
 
 def main(argv: list[str] | None = None) -> int:
-    return run_nodes("comms_node", lambda: [CommsNode()], argv, errors=(ScenarioError, ValueError))
+    return run_nodes("comms_node", lambda: [CommsNode()], argv, errors=(ScenarioError, ValueError),
+                     stop_when_exit_status=True)
 
 
 if __name__ == "__main__":

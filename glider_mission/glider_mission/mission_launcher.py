@@ -251,6 +251,10 @@ def main(argv: list[str] | None = None) -> int:
     from glider_mission.shm_cleanup import fastdds_entries, remove_stale_segments
 
     shm_before = fastdds_entries()
+    # Each node's log line reaches its file at once: a node killed with SIGKILL (or the
+    # launcher's own SIGKILL after the grace time) must not take its last words with it.
+    os.environ["RCUTILS_LOGGING_BUFFERED_STREAM"] = "0"
+    os.environ["PYTHONUNBUFFERED"] = "1"
     start = time.monotonic()
     failure = None
     failure_after = None  # a controller lost mid-run: reported, but the mission goes on
@@ -277,18 +281,22 @@ def main(argv: list[str] | None = None) -> int:
         while sim.poll() is None:
             bar.update()
             for name, p in procs.items():
-                if name != "simulator" and name not in lost and p.poll() is not None:
+                # Status 0: the node saw the mission complete (it may leave a moment before the
+                # simulator's process has exited); anything else is a loss.
+                if name != "simulator" and name not in lost and p.poll() is not None and p.returncode != 0:
                     lost.add(name)
                     sys.stderr.write(f"\n[run_mission] {name} exited (status {p.returncode}) during the mission\n")
-            if lost - {n for n in lost if n.startswith("controller")}:
-                # Without the comms channel or the leader evaluator the lockstep cannot go on.
+            if "comms" in lost:
+                # Without the comms channel the lockstep cannot go on. A controller or the leader
+                # evaluator can be lost: the simulator and the channel stop waiting for it when its
+                # liveliness lease runs out, and a restarted one rejoins (docs/ros.md).
                 failure = f"node(s) {', '.join(sorted(lost))} exited during the mission (see {out / 'logs'})"
                 break
             time.sleep(0.2)
         if failure is None and lost:
             # A controller lost mid-run does not stop the mission (its glider gets the dormant
             # command; a restarted one rejoins); the run still reports the failure.
-            failure_after = f"controller process(es) {', '.join(sorted(lost))} died during the mission"
+            failure_after = f"process(es) {', '.join(sorted(lost))} died during the mission"
         bar.update(final=True)
     except KeyboardInterrupt:
         failure = "interrupted (Ctrl-C or SIGTERM): every node stopped"

@@ -115,11 +115,14 @@ class SimulatorNode(LockstepNode):
         n = self.sim.n
         self.incarnation = int.from_bytes(os.urandom(6), "big")
         self.clock_pub = self.create_publisher(ClockMsg, topics.CLOCK, qos.CLOCK)
-        self.step_pub = self.create_publisher(LockstepSignal, topics.STEP, qos.CONTROL)
-        self.state_pubs = [self.create_publisher(GliderState, topics.glider_topic(i, topics.STATE), qos.TRUTH)
+        # Lively (a lease of qos.LIVELINESS_LEASE_S): the other nodes learn that the simulator is
+        # gone, even after SIGKILL, and exit instead of waiting for a step that never comes.
+        self.step_pub = self.create_publisher(LockstepSignal, topics.STEP, qos.CONTROL_LIVELY)
+        self.complete_pub = self.create_publisher(LockstepSignal, topics.MISSION_COMPLETE, qos.LATCHED)
+        self.state_pubs = [self.create_publisher(GliderState, topics.glider_topic(i, topics.STATE), qos.TRUTH_LIVELY)
                            for i in range(n)]
         self.fix_pubs = [self.create_publisher(NavigationFix, topics.glider_topic(i, topics.NAVIGATION_FIX),
-                                               qos.CONTROL) for i in range(n)]
+                                               qos.CONTROL_LIVELY) for i in range(n)]
         self._alive = [True] * n
         self.liveliness_events: list[tuple[int, int, bool]] = []  # (step, glider index, alive)
         self.command_subs = [self.create_subscription(
@@ -327,6 +330,10 @@ class SimulatorNode(LockstepNode):
         stamp = stamp_of(self.sim.time_s(k))
         self.clock_pub.publish(ClockMsg(clock=stamp))
         self._publish_states(k, stamp)
+        done = LockstepSignal(step_index=k, source=LockstepSignal.SOURCE_SIMULATOR, incarnation=self.incarnation,
+                              latest_evaluation_index=-1)
+        done.header.stamp, done.header.frame_id = stamp, self.params.frame_id
+        self.complete_pub.publish(done)
         out = pathlib.Path(self.params.output_dir)
         self.sim.log.arrays["leader/leader_index"] = leader_series(self.sim.steps, self.initial_leader,
                                                                    self._announcements)

@@ -9,6 +9,7 @@ from typing import Callable, Sequence
 import rclpy
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 
 
@@ -21,13 +22,16 @@ def liveliness_transition(status) -> bool | None:
     """
     if int(status.not_alive_count_change) > 0 and int(status.alive_count) == 0:
         return False
+    if int(status.alive_count_change) < 0 and int(status.alive_count) == 0 and int(status.not_alive_count) == 0:
+        return False  # the last alive writer was removed (its participant's lease ran out, or it left)
     if int(status.alive_count_change) > 0 and int(status.alive_count) > 0:
         return True
     return None
 
 
 def run_nodes(program: str, make_nodes: Callable[[], Sequence], argv: list[str] | None = None,
-              until: Callable[[], bool] | None = None, errors: tuple = (ValueError,)) -> int:
+              until: Callable[[], bool] | None = None, errors: tuple = (ValueError,),
+              stop_when_exit_status: bool = False) -> int:
     """Init rclpy, build the nodes, spin them on one executor, shut down; the exit status.
 
     Parameters
@@ -40,6 +44,9 @@ def run_nodes(program: str, make_nodes: Callable[[], Sequence], argv: list[str] 
     until : callable, optional
         Spin until it returns True (then a few more turns so that the last messages leave),
         instead of until shutdown.
+    stop_when_exit_status : bool
+        Spin until every node has set its ``exit_status`` (``LockstepNode.watch_simulator``)
+        and return the largest; Ctrl-C still returns 0.
     """
     rclpy.init(args=argv)
     nodes: Sequence = ()
@@ -60,6 +67,19 @@ def run_nodes(program: str, make_nodes: Callable[[], Sequence], argv: list[str] 
         executor = SingleThreadedExecutor()
         for node in nodes:
             executor.add_node(node)
+        if stop_when_exit_status:
+            def statuses():
+                return [getattr(node, "exit_status", None) for node in nodes]
+
+            while rclpy.ok() and any(v is None for v in statuses()):
+                # No timeout: the status is set in a callback, after which this loop looks again
+                # (a timeout would make rclpy build a timer on every turn).
+                executor.spin_once()
+            for _ in range(5):
+                executor.spin_once(timeout_sec=0.02)
+            set_statuses = [v for v in statuses() if v is not None]
+            # Stopped from outside (rclpy shut down) before every node had a status: as Ctrl-C.
+            return max(set_statuses) if len(set_statuses) == len(nodes) else 0
         if until is None:
             executor.spin()
         else:
@@ -72,6 +92,12 @@ def run_nodes(program: str, make_nodes: Callable[[], Sequence], argv: list[str] 
         return 2
     except (KeyboardInterrupt, ExternalShutdownException):
         return 130 if until is not None else 0
+    except _rclpy.RCLError:
+        # SIGINT/SIGTERM shut the context down while the executor was building its wait set
+        # (a race in rclpy): an interrupt like the others, not a crash.
+        if rclpy.ok():
+            raise
+        return 130 if until is not None else 0
     finally:
         if profiler is not None:
             profiler.disable()
@@ -82,6 +108,12 @@ def run_nodes(program: str, make_nodes: Callable[[], Sequence], argv: list[str] 
         if rclpy.ok():
             rclpy.shutdown()
     return 0
+
+
+# How long a node waits for a simulator whose liveliness lease ran out before it gives up
+# (wall clock): longer than a short network partition, short enough that nodes started by
+# hand do not outlive a killed simulator by much.
+SIMULATOR_LOST_GRACE_S = 20.0
 
 
 class LockstepNode(Node):
@@ -96,6 +128,67 @@ class LockstepNode(Node):
     simulator's start-up check, so the warnings are not needed here. Callbacks a node asks
     for (liveliness) are kept.
     """
+
+    #: None while running; the process's exit status once the node should stop (see
+    #: ``watch_simulator``); ``run_nodes(..., exit_status=...)`` ends the spin then.
+    exit_status: int | None = None
+    _mission_complete = False
+    _simulator_seen_alive = False
+
+    def watch_simulator(self, complete_type) -> SubscriptionEventCallbacks:
+        """Stop this node when the simulator is gone: exit 0 after the mission, 1 before.
+
+        Subscribes to ``/simulation/complete`` (``complete_type``, glider_msgs/LockstepSignal:
+        this package does not depend on glider_msgs) and returns the event callbacks to
+        give the subscription to one of the simulator's lively streams. Its liveliness lease
+        (``qos.LIVELINESS_LEASE_S``) bounds the detection, also after SIGKILL; before the
+        mission is complete the node waits ``SIMULATOR_LOST_GRACE_S`` more (wall clock), so
+        that a network partition of a few seconds is survived and the lockstep resumes when
+        the link returns. Without this a node started by hand would wait for ever for a step
+        that never comes.
+        """
+        from rclpy.clock import Clock, ClockType
+
+        from ocean_env.ros import qos, topics
+
+        self.create_subscription(complete_type, topics.MISSION_COMPLETE, self._on_mission_complete, qos.LATCHED)
+        self._watch_clock = Clock(clock_type=ClockType.STEADY_TIME)
+        self._simulator_lost_since = None
+        self.create_timer(0.5, self._check_simulator_lost, clock=self._watch_clock)
+        return SubscriptionEventCallbacks(liveliness=self._on_simulator_liveliness, use_default_callbacks=False)
+
+    def _on_mission_complete(self, _msg) -> None:
+        self._mission_complete = True
+
+    def _on_simulator_liveliness(self, status) -> None:
+        alive = liveliness_transition(status)
+        if alive:
+            self._simulator_seen_alive = True
+            if self._simulator_lost_since is not None:
+                self.get_logger().info("the simulator is alive again")
+            self._simulator_lost_since = None
+        elif alive is False and self._simulator_seen_alive and self.exit_status is None:
+            if self._mission_complete:
+                self.get_logger().info("the mission is complete and the simulator has stopped: exiting")
+                self.exit_status = 0
+            elif self._simulator_lost_since is None:
+                from ocean_env.ros import qos
+
+                self._simulator_lost_since = self._watch_clock.now()
+                self.get_logger().warning(f"the simulator is not alive (its liveliness lease of "
+                                          f"{qos.LIVELINESS_LEASE_S:g} s ran out): exiting unless it returns within "
+                                          f"{SIMULATOR_LOST_GRACE_S:g} s")
+
+    def _check_simulator_lost(self) -> None:
+        since = self._simulator_lost_since
+        if since is None or self.exit_status is not None:
+            return
+        if self._mission_complete:
+            self.exit_status = 0
+        elif (self._watch_clock.now() - since).nanoseconds * 1e-9 > SIMULATOR_LOST_GRACE_S:
+            self.get_logger().error(f"the simulator is gone (not alive for {SIMULATOR_LOST_GRACE_S:g} s) before the "
+                                    "mission was complete: exiting")
+            self.exit_status = 1
 
     def create_publisher(self, *args, event_callbacks=None, **kwargs):  # noqa: D102 - as Node's
         if event_callbacks is None:

@@ -16,6 +16,7 @@ INBOX = "inbox"                              # glider_msgs/InboxBatch, comms cha
 CLOCK = "/clock"                             # rosgraph_msgs/Clock, the simulator's time
 STEP = "/simulation/step"                    # glider_msgs/LockstepSignal, simulator: step k begins
 ACK = "/simulation/ack"                      # glider_msgs/LockstepSignal, leader and comms: step k done
+MISSION_COMPLETE = "/simulation/complete"    # glider_msgs/LockstepSignal, latched: the mission ended at step T
 LEADER_ANNOUNCEMENT = "/leader/announcement"  # glider_msgs/LeaderAnnouncement, latched
 EVALUATOR_INBOX = "/leader/evaluator_inbox"  # glider_msgs/EvaluatorInbox, comms channel -> leader evaluator
 COMMS_EVENTS = "/comms/events"               # glider_msgs/CommsEvent, every message's fate
