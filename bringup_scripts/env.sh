@@ -5,6 +5,9 @@
 #                                            (set SUBNET, or SYSTEM_DEFAULT, before sourcing);
 #   ROS_DOMAIN_ID=17                         unless already set (0..232 allowed);
 #   RMW_IMPLEMENTATION=rmw_fastrtps_cpp      the only RMW the wheels ship.
+# ROS_SECURITY_ENABLE=true is refused (exit 2): the PyPI Fast DDS is built without DDS-Security,
+# and rcl's default strategy (Permissive) would run unsecured without a keystore
+# (docs/security.md). Every script that starts nodes sources this file.
 # Run bringup_scripts/setup.sh first.
 
 _glider_env_main() {
@@ -19,7 +22,8 @@ _glider_env_main() {
       echo "env.sh: ROS_DOMAIN_ID='${ROS_DOMAIN_ID}' is not an integer; allowed: 0..232" >&2
       return 2 ;;
   esac
-  if [ "${ROS_DOMAIN_ID:-17}" -gt 232 ]; then
+  local domain_id="${ROS_DOMAIN_ID:-17}"
+  if [ "${#domain_id}" -gt 3 ] || [ "$domain_id" -gt 232 ]; then
     echo "env.sh: ROS_DOMAIN_ID=${ROS_DOMAIN_ID} is out of range; allowed: 0..232" >&2
     return 2
   fi
@@ -27,6 +31,20 @@ _glider_env_main() {
     LOCALHOST|SUBNET|OFF|SYSTEM_DEFAULT) ;;
     *)
       echo "env.sh: ROS_AUTOMATIC_DISCOVERY_RANGE='${ROS_AUTOMATIC_DISCOVERY_RANGE}' is not allowed; allowed: LOCALHOST, SUBNET, OFF, SYSTEM_DEFAULT" >&2
+      return 2 ;;
+  esac
+
+  # rcl enables DDS-Security for exactly 'true' and ignores any other value; a user who wrote
+  # 1 or TRUE meant it, so only unset, empty and 'false' pass.
+  case "${ROS_SECURITY_ENABLE:-}" in
+    ''|false) ;;
+    true)
+      if ! grep -qs '^#define HAVE_SECURITY 1' "$repo/.venv/include/fastrtps/config.h"; then
+        echo "env.sh: ROS_SECURITY_ENABLE=true is refused: the Fast DDS of this workspace (the PyPI wheels, $repo/.venv) is built without DDS-Security, so no node could be created (or, without a keystore under the default ROS_SECURITY_STRATEGY=Permissive, every node would run unsecured); unset it to run unsecured, or run on a ROS 2 install whose Fast DDS has security (docs/security.md)" >&2
+        return 2
+      fi ;;
+    *)
+      echo "env.sh: ROS_SECURITY_ENABLE='${ROS_SECURITY_ENABLE}' is not allowed (rcl would silently run unsecured); allowed: true, false or unset" >&2
       return 2 ;;
   esac
 

@@ -63,7 +63,7 @@ def test_parallel_test_runs_get_different_domains():
     assert 50 <= int(match.group(1)) <= 101
 
 
-def test_run_mission_flies_over_dds_and_matches_the_inprocess_engine(ros_env, tmp_path):
+def test_run_mission_flies_over_dds_and_matches_the_inprocess_engine(own_domain_env, tmp_path):
     # A short mission over DDS (one process per node) that enters the silent zone with a lossy
     # channel: leader evaluations, drops, dormancy and reactivation all take part. Its true
     # trajectories must equal the in-process engine's (docs/ros.md: to 1e-9; measured: exactly).
@@ -77,7 +77,7 @@ def test_run_mission_flies_over_dds_and_matches_the_inprocess_engine(ros_env, tm
     scenario_file.write_text(dump_scenario(scenario_from_mapping(mapping)))
     out = tmp_path / "run"
     result = run(["bash", str(SCRIPTS / "run_mission.sh"), str(scenario_file), "--steps", "300", "--out", str(out),
-                  "--compare-inprocess", "--json", "--deadline-s", "20"], env=ros_env, timeout_s=600)
+                  "--compare-inprocess", "--json", "--deadline-s", "20"], env=own_domain_env, timeout_s=600)
     assert result.returncode == 0, result.stdout + result.stderr
     assert "types intact in both directions" in result.stdout  # the preflight ran
     summary = json.loads(result.stdout.strip().splitlines()[-1])

@@ -14,7 +14,7 @@ from testing_helpers import REPO, kill_mission, mission_progress, wait_for
 SCRIPTS = REPO / "bringup_scripts"
 
 
-def test_killed_controller_is_detected_and_a_restarted_one_rejoins(ros_env, tmp_path):
+def test_killed_controller_is_detected_and_a_restarted_one_rejoins(own_domain_env, tmp_path):
     from ocean_env.scenario import default_scenario_path, dump_scenario, load_scenario, scenario_from_mapping
 
     mapping = load_scenario(default_scenario_path("default")).to_mapping()
@@ -24,7 +24,7 @@ def test_killed_controller_is_detected_and_a_restarted_one_rejoins(ros_env, tmp_
     out = tmp_path / "run"
     mission = subprocess.Popen(["bash", str(SCRIPTS / "run_mission.sh"), str(scenario_file), "--steps", "1500",
                                 "--out", str(out), "--skip-preflight", "--json", "--deadline-s", "30"],
-                               env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                               env=own_domain_env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                                start_new_session=True)
     restarted = None
     try:
@@ -35,7 +35,7 @@ def test_killed_controller_is_detected_and_a_restarted_one_rejoins(ros_env, tmp_
         # The simulator keeps stepping without it (liveliness lease 2 s, no 30 s deadline waits).
         wait_for(lambda: mission_progress(out) >= killed_at + 100, 60, "the mission to go on without controller 2")
         restarted = subprocess.Popen(["bash", str(SCRIPTS / "run_node.sh"), "controller", "--glider-id", "2",
-                                      "--mission", str(out / "controller_mission.yaml")], env=ros_env,
+                                      "--mission", str(out / "controller_mission.yaml")], env=own_domain_env,
                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
         stdout, stderr = mission.communicate(timeout=400)
     finally:

@@ -119,6 +119,7 @@ class ControllerNode(LockstepNode):
                                                     qos.CONTROL_LIVELY)
         self.report_pub = self.create_publisher(GliderReport, topics.REPORT, qos.CONTROL_LIVELY)
         self._synced = False
+        self.rejected_trajectories = 0  # received predictions the core refused (NaN, a wrong id)
         # Asking for the simulator's lease makes Fast DDS watch it (with none asked, a killed
         # simulator was only noticed when its participant's 20 s lease ran out).
         self.create_subscription(NavigationFix, topics.NAVIGATION_FIX, self._on_fix, qos.CONTROL_LIVELY,

@@ -40,6 +40,8 @@ NODE_NAME = "recorder"
 DRAIN_LIMIT_S = 3.0
 DRAIN_IDLE_S = 0.1
 METADATA_RECORD = "glider_mission"
+# Written at close: what was recorded and lost per topic, and the recorder's peak memory (docs/bags.md).
+STATS_RECORD = "recorder_stats"
 DEFAULT_EXCLUDE = ("/rosout", "/parameter_events")
 
 _HISTORY = {HistoryPolicy.SYSTEM_DEFAULT: "system_default", HistoryPolicy.KEEP_LAST: "keep_last",
@@ -140,6 +142,25 @@ class _Recorded:
     type_name: str
     qos: QoSProfile
     subscription: object
+    # Losses: the DDS message_lost events' counts (summed over re-subscriptions), and the gaps in
+    # the publication sequence numbers (counted only while the topic has a single publisher: the
+    # numbers are per writer and the message info does not say which writer sent a message).
+    lost_events: int = 0
+    lost_gaps: int = 0
+    single_publisher: bool = True
+    last_sequence: int | None = None
+
+
+def max_rss_kib(pid: str | int = "self") -> int | None:
+    """VmHWM (peak resident set) of a process, KiB; None where /proc does not have it."""
+    try:
+        with open(f"/proc/{pid}/status", encoding="ascii") as f:
+            for line in f:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1])
+    except (OSError, ValueError, IndexError):
+        return None
+    return None
 
 
 class RecorderNode(Node):
@@ -266,14 +287,16 @@ class RecorderNode(Node):
                               type_description_hash=type_hash)
         qos = requested_qos(offered)
         self._warn_if_mixed(name, offered)
-        self._recorded[name] = _Recorded(type_name, qos, self._create(name, msg_class, qos))
+        self._recorded[name] = _Recorded(type_name, qos, None, single_publisher=len(publishers) == 1)
+        self._recorded[name].subscription = self._create(name, msg_class, qos)
         self.get_logger().info(f"recording {name} [{type_name}] {qos.reliability.name.lower()}, "
                                f"{qos.durability.name.lower()}")
 
     def _create(self, name: str, msg_class, qos: QoSProfile):
-        events = SubscriptionEventCallbacks(incompatible_qos=lambda event, n=name: self._incompatible(n, event))
-        return self.create_subscription(msg_class, name, lambda data, n=name: self._on_message(n, data), qos,
-                                        raw=True, event_callbacks=events)
+        events = SubscriptionEventCallbacks(incompatible_qos=lambda event, n=name: self._incompatible(n, event),
+                                            message_lost=lambda event, n=name: self._lost(n, event))
+        return self.create_subscription(msg_class, name, lambda data, info, n=name: self._on_message(n, data, info),
+                                        qos, raw=True, event_callbacks=events)
 
     def _resubscribe(self, name: str, existing: _Recorded, offered: list[QoSProfile]) -> None:
         qos = requested_qos(offered)
@@ -283,6 +306,7 @@ class RecorderNode(Node):
             f"{existing.qos.durability.name.lower()}; re-subscribing {qos.reliability.name.lower()}/"
             f"{qos.durability.name.lower()} (messages in flight may be recorded twice)")
         old = existing.subscription
+        existing.single_publisher = False  # a second writer: its sequence numbers are its own
         existing.subscription = self._create(name, message_type_class(existing.type_name), qos)
         existing.qos = qos
         self.destroy_subscription(old)
@@ -301,11 +325,55 @@ class RecorderNode(Node):
 
     # -- recording -------------------------------------------------------------------------
 
-    def _on_message(self, name: str, data: bytes) -> None:
+    def _lost(self, name: str, event) -> None:
+        entry = self._recorded.get(name)
+        change = int(getattr(event, "total_count_change", 0))
+        if entry is None or change <= 0:
+            return
+        entry.lost_events += change
+        self.get_logger().warning(f"{name}: {change} message(s) lost before the recorder took them "
+                                  f"(DDS message_lost; {entry.lost_events} on this topic so far)",
+                                  throttle_duration_sec=1.0)
+
+    def _on_message(self, name: str, data: bytes, info=None) -> None:
         if self._closed:
             return
+        entry = self._recorded.get(name)
+        if entry is not None and info is not None:
+            sequence = info.get("publication_sequence_number") if isinstance(info, dict) else None
+            if isinstance(sequence, int) and sequence > 0:
+                if entry.single_publisher and entry.last_sequence is not None and sequence > entry.last_sequence + 1:
+                    entry.lost_gaps += sequence - entry.last_sequence - 1
+                if entry.last_sequence is None or sequence > entry.last_sequence:
+                    entry.last_sequence = sequence
         now_ns = self.get_clock().now().nanoseconds
         self.writer.write(name, now_ns, now_ns, data)
+
+    def stats(self) -> dict:
+        """Per topic: recorded, lost (the larger of the DDS events' count and the sequence gaps),
+        both counts; the totals; the peak RSS. Stored in the bag at close (STATS_RECORD)."""
+        counts = self.writer.message_counts()
+        topics = {}
+        for name, entry in sorted(self._recorded.items()):
+            topics[name] = {"recorded": int(counts.get(name, 0)), "lost": max(entry.lost_events, entry.lost_gaps),
+                            "lost_events": entry.lost_events, "lost_sequence_gaps": entry.lost_gaps,
+                            "gaps_counted": entry.single_publisher}
+        return {"recorded_total": sum(t["recorded"] for t in topics.values()),
+                "lost_total": sum(t["lost"] for t in topics.values()),
+                "max_rss_kib": max_rss_kib(), "topics": topics}
+
+    def _store_stats(self) -> dict:
+        stats = self.stats()
+        record = {"recorded_total": str(stats["recorded_total"]), "lost_total": str(stats["lost_total"]),
+                  "max_rss_kib": str(stats["max_rss_kib"]),
+                  "topics": json.dumps(stats["topics"], sort_keys=True, separators=(",", ":"))}
+        self.writer.add_metadata(STATS_RECORD, record)
+        # metadata.yaml's custom_data too (rosbag2 allows any string map there). BagWriter has no
+        # public setter for it after construction: it keeps the map it writes at close here.
+        custom = getattr(self.writer, "_custom_data", None)
+        if isinstance(custom, dict):
+            custom[STATS_RECORD] = json.dumps(stats, sort_keys=True, separators=(",", ":"))
+        return stats
 
     def _flush(self) -> None:
         if not self._closed:
@@ -316,9 +384,15 @@ class RecorderNode(Node):
         if self._closed:
             return self.writer.close()
         self._closed = True
+        try:
+            stats = self._store_stats()
+        except (BagError, OSError, ValueError) as err:
+            stats = None
+            sys.stderr.write(f"[recorder] could not store {STATS_RECORD}: {err}\n")
         summary = self.writer.close()
         counts = ", ".join(f"{t} {n}" for t, n in summary.topic_message_counts.items()) or "no topics"
-        text = f"bag closed: {summary.message_count} messages ({counts}) in {summary.directory}"
+        lost = "" if stats is None else f"; lost {stats['lost_total']}, peak RSS {stats['max_rss_kib']} KiB"
+        text = f"bag closed: {summary.message_count} messages ({counts}){lost} in {summary.directory}"
         if self.context.ok():
             self.get_logger().info(text)
         else:  # after a signal the context is shut down and /rosout is gone

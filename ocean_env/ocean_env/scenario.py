@@ -597,8 +597,64 @@ def scenario_from_mapping(mapping: Any) -> Scenario:
         raise ScenarioError(str(err), err.path, err.value, err.allowed) from None
 
 
+#: Largest scenario file read [bytes]. The shipped ones are a few kB; a larger file is refused
+#: before it is read (a 200 MB file would otherwise be parsed for minutes).
+MAX_SCENARIO_FILE_BYTES = 1 << 20
+#: Largest number of YAML nodes a scenario may expand to, aliases counted at every use. A "billion
+#: laughs" document (nested aliases) is small as text and as PyYAML's shared objects, but any walk
+#: over it (validation, an error message's repr) takes time and memory exponential in its depth.
+MAX_SCENARIO_NODES = 100_000
+
+
 class _StrictLoader(yaml.SafeLoader):
-    """SafeLoader that refuses duplicate keys (PyYAML silently keeps the last)."""
+    """SafeLoader that refuses duplicate keys (PyYAML silently keeps the last) and documents that
+    expand, through aliases, to more than MAX_SCENARIO_NODES nodes (or refer to themselves)."""
+
+    def compose_document(self):
+        node = super().compose_document()
+        _check_expanded_size(node, MAX_SCENARIO_NODES)
+        return node
+
+
+def _check_expanded_size(root: yaml.Node, limit: int) -> None:
+    """Raise a ComposerError if the node graph, every alias expanded, has more than ``limit`` nodes
+    or a cycle. Linear in the number of distinct nodes (sizes memoised by identity)."""
+    sizes: dict[int, int] = {}
+    in_progress: set[int] = set()
+    stack: list[tuple[yaml.Node, bool]] = [(root, False)]
+    while stack:
+        node, children_done = stack.pop()
+        key = id(node)
+        if children_done:
+            in_progress.discard(key)
+            if isinstance(node, yaml.MappingNode):
+                children = [n for pair in node.value for n in pair]
+            else:
+                children = list(node.value)
+            size = 1 + sum(sizes[id(c)] for c in children)
+            if size > limit:
+                raise yaml.composer.ComposerError(
+                    None, None, f'the document expands (aliases counted at every use) to more than {limit} nodes; '
+                    f'allowed: at most {limit}', node.start_mark)
+            sizes[key] = size
+            continue
+        if key in sizes:
+            continue
+        if not isinstance(node, (yaml.MappingNode, yaml.SequenceNode)):
+            sizes[key] = 1
+            continue
+        if key in in_progress:
+            raise yaml.composer.ComposerError(None, None, 'recursive alias (a node that contains itself); '
+                                              'allowed: a tree', node.start_mark)
+        in_progress.add(key)
+        stack.append((node, True))
+        children = [n for pair in node.value for n in pair] if isinstance(node, yaml.MappingNode) else node.value
+        for child in children:
+            if id(child) in in_progress:
+                raise yaml.composer.ComposerError(None, None, 'recursive alias (a node that contains itself); '
+                                                  'allowed: a tree', child.start_mark)
+            if id(child) not in sizes:
+                stack.append((child, False))
 
 
 def _construct_mapping(loader: _StrictLoader, node: yaml.MappingNode, deep: bool = False) -> dict:
@@ -630,7 +686,20 @@ def load_scenario(path: str | pathlib.Path) -> Scenario:
     """
     path = pathlib.Path(path)
     try:
-        text = path.read_text(encoding='utf-8')
+        size = path.stat().st_size if path.is_file() else None
+    except OSError:
+        size = None
+    if size is not None and size > MAX_SCENARIO_FILE_BYTES:
+        raise ScenarioError(f'{path}: file too large ({size} bytes); allowed: at most {MAX_SCENARIO_FILE_BYTES} '
+                            'bytes', value=size, allowed=f'at most {MAX_SCENARIO_FILE_BYTES} bytes')
+    try:
+        with path.open('rb') as stream:  # bounded read: a file that grows (or a device) is cut off too
+            data = stream.read(MAX_SCENARIO_FILE_BYTES + 1)
+        if len(data) > MAX_SCENARIO_FILE_BYTES:
+            raise ScenarioError(f'{path}: file too large (more than {MAX_SCENARIO_FILE_BYTES} bytes); allowed: at '
+                                f'most {MAX_SCENARIO_FILE_BYTES} bytes', value=len(data),
+                                allowed=f'at most {MAX_SCENARIO_FILE_BYTES} bytes')
+        text = data.decode('utf-8')
     except FileNotFoundError:
         raise ScenarioError(f'{path}: file not found', value=str(path), allowed='an existing YAML file') from None
     except (OSError, UnicodeDecodeError) as err:

@@ -20,6 +20,14 @@ CDR bytes are published as they are (rclpy publishes ``bytes`` without deseriali
   Waiting happens in the main loop (sleeps of at most 50 ms), never in a callback.
 - ``--start T`` skips the first T simulated seconds of the bag; ``--loop`` replays it again and
   again (the clock then jumps back at every pass, as with ``ros2 bag play --loop``).
+- **Clock faults in the bag.** The bag's own ``/clock`` is watched as it goes out: a value
+  before the previous one (a backward reset) is published as recorded (subscribers see the
+  jump back, as with ros2 bag play) and reported at once (``/clock jumps back``, with the bag
+  time) and counted; so is a forward step larger than ``--clock-jump S`` and a stall (no
+  ``/clock`` for more than S simulated seconds of log time while other messages went out).
+  Each pass ends with the counts. A gap in the log times longer than ``--skip-empty S`` is
+  skipped instead of waited for (rosbag's option of the same name), and a wait of more than
+  10 wall seconds is announced, so that a forward jump never looks like a hang.
 
 A truncated bag (the recorder was killed) is refused with "BAG: truncated, run bag.sh repair
 BAG" and exit 3. See docs/tools.md.
@@ -43,6 +51,9 @@ DEFAULT_DELAY_S = 1.0
 DEFAULT_QOS_DEPTH = 100
 ACK_WAIT_S = 2.0
 CLOCK_TOPIC = "/clock"
+DEFAULT_CLOCK_JUMP_S = 60.0
+LONG_WAIT_S = 10.0
+MCAP_MAGIC = b"\x89MCAP0\r\n"
 EPILOG = f"""\
 BAG is a bag directory (metadata.yaml + .mcap), as recorder_node writes it; put it before
 --topics (which takes every following name).
@@ -53,7 +64,9 @@ QoS: per topic the reliability, durability and liveliness the recorded publisher
 (the strongest: reliable if one offered reliable, transient local if one offered it), keep-last
 --qos-depth (rosbag2 does not record the depth).
 Exit status: 0 done (or stopped by Ctrl-C/SIGTERM); 1 no topic can be published (types do not
-import); 2 bad argument or no bag at BAG; 3 the bag is truncated (run bag.sh repair BAG).
+import); 2 bad argument, no bag at BAG or not an MCAP bag; 3 the bag is truncated (run bag.sh
+repair BAG). Clock faults of the bag's /clock (a step back, a forward step or a stall longer than
+--clock-jump S) are replayed as recorded, reported on stderr with the bag time and counted per pass.
 On a full ROS 2 install: ros2 bag play BAG --clock --rate R --start-offset T --topics ... --loop
 (ros2 bag play's --rate is relative to the recorded time, so its 1.0 is this tool's 1).
 """
@@ -61,7 +74,7 @@ On a full ROS 2 install: ros2 bag play BAG --clock --rate R --start-offset T --t
 
 class _Parser(argparse.ArgumentParser):
     allowed = ("BAG, --rate R, --start T, --topics TOPIC ..., --loop, --no-clock, --clock-hz F, --delay S, "
-               "--qos-depth N, --help")
+               "--qos-depth N, --clock-jump S, --skip-empty S, --help")
 
     def format_usage(self) -> str:
         return super().format_usage().replace("usage:", "Usage:", 1)
@@ -117,6 +130,12 @@ def build_parser() -> argparse.ArgumentParser:
                         f"(default {DEFAULT_DELAY_S:g})")
     p.add_argument("--qos-depth", type=_positive_int, default=DEFAULT_QOS_DEPTH, metavar="N",
                    help=f"keep-last depth of every publisher (default {DEFAULT_QOS_DEPTH})")
+    p.add_argument("--clock-jump", type=_non_negative_float, default=DEFAULT_CLOCK_JUMP_S, metavar="S",
+                   help="report a forward step of the bag's /clock, or no /clock for, more than S simulated "
+                        f"seconds (default {DEFAULT_CLOCK_JUMP_S:g}); backward steps are always reported")
+    p.add_argument("--skip-empty", type=_non_negative_float, default=None, metavar="S",
+                   help="skip (do not wait through) gaps of more than S simulated seconds between messages "
+                        "(default: wait, as recorded)")
     return p
 
 
@@ -187,6 +206,61 @@ class _Stop(Exception):
     """SIGINT/SIGTERM arrived."""
 
 
+class ClockWatch:
+    """Watches the /clock values of a bag as they go out: backward steps, forward steps larger than
+    ``jump_ns`` and stalls (no /clock for more than ``jump_ns`` of log time while other messages went
+    out). ``events`` holds (kind, log_time_ns, from_ns, to_ns) in order; ``warn`` gets one line each."""
+
+    def __init__(self, jump_ns: int, warn=lambda text: None):
+        self.jump_ns = int(jump_ns)
+        self.warn = warn
+        self.events: list[tuple[str, int, int, int]] = []
+        self.reset()
+
+    def reset(self) -> None:
+        """A new pass (--loop): the clock restarting is not a fault."""
+        self.last_clock_ns: int | None = None
+        self.last_clock_log_ns: int | None = None
+        self.between = 0
+
+    def counts(self) -> dict[str, int]:
+        out = {"backward": 0, "forward": 0, "stall": 0}
+        for kind, *_ in self.events:
+            out[kind] += 1
+        return out
+
+    def other(self, log_time_ns: int) -> None:
+        """A message that is not /clock went out at log_time_ns."""
+        self.between += 1
+
+    def clock(self, log_time_ns: int, value_ns: int) -> None:
+        last, last_log = self.last_clock_ns, self.last_clock_log_ns
+        if last is not None:
+            if value_ns < last:
+                self._event("backward", log_time_ns, last, value_ns,
+                            f"/clock jumps back {(last - value_ns) / 1e9:.3f} s, from {last / 1e9:.3f} to "
+                            f"{value_ns / 1e9:.3f} s (bag time {log_time_ns / 1e9:.3f} s)")
+            elif self.jump_ns and value_ns - last > self.jump_ns:
+                self._event("forward", log_time_ns, last, value_ns,
+                            f"/clock jumps forward {(value_ns - last) / 1e9:.3f} s, from {last / 1e9:.3f} to "
+                            f"{value_ns / 1e9:.3f} s (bag time {log_time_ns / 1e9:.3f} s)")
+            if self.jump_ns and last_log is not None and log_time_ns - last_log > self.jump_ns and self.between:
+                self._event("stall", log_time_ns, last_log, log_time_ns,
+                            f"/clock stalled: none for {(log_time_ns - last_log) / 1e9:.3f} s of bag time "
+                            f"({last_log / 1e9:.3f} .. {log_time_ns / 1e9:.3f} s) while {self.between} other "
+                            "messages went out")
+        self.last_clock_ns, self.last_clock_log_ns, self.between = value_ns, log_time_ns, 0
+
+    def _event(self, kind: str, log_time_ns: int, from_ns: int, to_ns: int, text: str) -> None:
+        self.events.append((kind, log_time_ns, from_ns, to_ns))
+        self.warn(f"{text} [{kind} #{sum(1 for e in self.events if e[0] == kind)}]")
+
+    def summary(self) -> str:
+        c = self.counts()
+        return (f"/clock: {c['backward']} backward jump(s), {c['forward']} forward jump(s) and {c['stall']} "
+                f"stall(s) of more than {self.jump_ns / 1e9:g} s")
+
+
 class Replayer:
     """Publishers for a bag's topics and the paced loop over its messages."""
 
@@ -224,6 +298,9 @@ class Replayer:
         if not args.no_clock and CLOCK_TOPIC not in topics:
             self.clock_publisher = self.node.create_publisher(Clock, CLOCK_TOPIC, CLOCK)
         self._last_clock_ns = -1
+        self.watch = ClockWatch(int(round(args.clock_jump * 1e9)),
+                                warn=lambda text: sys.stderr.write(f"{PROG}: warning: {text}\n"))
+        self._bag_clock = CLOCK_TOPIC in self.publishers
 
     # -- helpers ---------------------------------------------------------------------------
 
@@ -280,14 +357,25 @@ class Replayer:
             passes = 0
             while True:
                 passes += 1
+                before = len(self.watch.events)
                 count, wall_s = self._one_pass(topics, start_ns)
-                say(f"{PROG}: pass {passes}: {count} messages in {wall_s:.2f} s wall")
+                clock_note = ""
+                if self._bag_clock:
+                    pass_events = self.watch.events[before:]
+                    kinds = {k: sum(1 for e in pass_events if e[0] == k) for k in ("backward", "forward", "stall")}
+                    clock_note = (f"; /clock: {kinds['backward']} backward jump(s), {kinds['forward']} forward "
+                                  f"jump(s), {kinds['stall']} stall(s)")
+                say(f"{PROG}: pass {passes}: {count} messages in {wall_s:.2f} s wall{clock_note}")
                 if not args.loop:
                     break
                 self._last_clock_ns = -1
+                self.watch.reset()
         except _Stop:
             say(f"{PROG}: stopped")
             return 0
+        finally:
+            if self._bag_clock and self.watch.events:
+                say(f"{PROG}: {self.watch.summary()} (warnings above, with the bag times)")
         # Let reliable subscribers take what is still in flight before the publishers go.
         deadline = time.monotonic() + ACK_WAIT_S
         from rclpy.duration import Duration
@@ -299,22 +387,43 @@ class Replayer:
         return 0
 
     def _one_pass(self, topics: list[str], start_ns: int) -> tuple[int, float]:
+        from rclpy.serialization import deserialize_message
+
         rate = self.args.rate
+        skip_ns = None if self.args.skip_empty is None else int(round(self.args.skip_empty * 1e9))
         wall0 = time.monotonic()
         count = 0
+        skipped_ns = 0  # log time cut out of the pacing by --skip-empty
+        previous_ns = None
         for message in iter_messages(self.info.directory, topics=topics):
             if message.log_time_ns < start_ns:
                 continue
             publisher = self.publishers.get(message.topic)
             if publisher is None:
                 continue
+            if previous_ns is not None and skip_ns is not None and message.log_time_ns - previous_ns > skip_ns:
+                skipped_ns += message.log_time_ns - previous_ns
+                say(f"{PROG}: skipping {(message.log_time_ns - previous_ns) / 1e9:.3f} s of bag time without "
+                    f"messages ({previous_ns / 1e9:.3f} .. {message.log_time_ns / 1e9:.3f} s, --skip-empty)")
+            previous_ns = message.log_time_ns
             if rate > 0:
-                target = wall0 + (message.log_time_ns - start_ns) / 1e9 / rate
+                target = wall0 + (message.log_time_ns - start_ns - skipped_ns) / 1e9 / rate
+                if target - time.monotonic() > LONG_WAIT_S:
+                    say(f"{PROG}: next message at bag time {message.log_time_ns / 1e9:.3f} s: waiting "
+                        f"{target - time.monotonic():.1f} s wall (--skip-empty S skips such gaps)")
                 if target > time.monotonic():
-                    self._wait_until(target, wall0, start_ns, message.log_time_ns)
+                    self._wait_until(target, wall0 + skipped_ns / 1e9 / rate, start_ns, message.log_time_ns)
             else:
                 self._check()
             self._publish_clock(message.log_time_ns)
+            if message.topic == CLOCK_TOPIC:
+                try:
+                    stamp = deserialize_message(bytes(message.data), self._clock_class).clock
+                    self.watch.clock(message.log_time_ns, stamp.sec * 1_000_000_000 + stamp.nanosec)
+                except Exception:  # noqa: BLE001 - an undecodable /clock is still replayed as recorded
+                    pass
+            else:
+                self.watch.other(message.log_time_ns)
             publisher[0].publish(bytes(message.data))
             count += 1
         return count, time.monotonic() - wall0
@@ -347,6 +456,22 @@ def select_topics(info, wanted: list[str] | None, no_clock: bool) -> tuple[dict[
     return chosen, []
 
 
+def _not_mcap(directory) -> str:
+    """Why the bag's .mcap files are not MCAP at all ('' if each starts with the magic or a prefix
+    of it: a file cut inside the magic is a truncated bag, not a foreign file)."""
+    import pathlib
+
+    for path in sorted(pathlib.Path(directory).glob("*.mcap")):
+        try:
+            with open(path, "rb") as f:
+                head = f.read(len(MCAP_MAGIC))
+        except OSError as err:
+            return f"{path.name}: cannot read ({err})"
+        if head != MCAP_MAGIC[:len(head)]:
+            return f"{path.name} does not start with the MCAP magic (it is not an MCAP file)"
+    return ""
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     argv = sys.argv[1:] if argv is None else argv
@@ -358,6 +483,10 @@ def main(argv: list[str] | None = None) -> int:
         info = bag_info(args.bag)
     except BagNotFoundError as err:
         sys.stderr.write(f"{PROG}: {err}\n")
+        return 2
+    not_mcap = _not_mcap(info.directory)
+    if not_mcap:
+        sys.stderr.write(f"{PROG}: {args.bag}: not a rosbag2 MCAP bag: {not_mcap}\n")
         return 2
     if info.truncated:
         sys.stderr.write(f"{PROG}: {truncated_message(args.bag)} ({info.truncated_reason})\n")
