@@ -10,8 +10,7 @@ GliderReport[] reports               # the reports of step k that reached the ev
 bool[] trajectory_attempted          # N*N: a prediction was offered from sender to receiver at step k (diagonal false)
 bool[] trajectory_delivered          # N*N: it was delivered (a subset of trajectory_attempted)
 
-# The newest leader announcement the channel holds (relayed to the gliders at step k),
-# 0 or 1 element. DDS keeps a latched topic's last message only while its writer lives:
-# a restarted evaluator learns from this which leader the fleet follows and which
+# DDS keeps a latched topic's last message only while its writer lives: a restarted
+# evaluator learns from the next field which leader the fleet follows and which
 # evaluation index to continue after (docs/ros.md, "Dead nodes, restarts").
-LeaderAnnouncement[] relayed_announcements
+LeaderAnnouncement[] relayed_announcements  # the newest announcement the channel holds (relayed to the gliders at step k): 0 or 1
