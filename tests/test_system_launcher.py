@@ -111,8 +111,10 @@ def test_a_killed_node_leaves_no_shared_memory_and_ctrl_c_stops_everything(own_d
     finally:
         kill_mission(out, launcher)
     assert launcher.returncode == 1 and "interrupted" in stderr, stderr
-    assert "shared-memory file(s) left by dead node(s) of this run" in stderr
-    assert _stale_new_segments(before) == []
+    # Nothing of this run is left: the launcher removed the dead node's segment (and says so),
+    # unless a live Fast DDS participant had already removed it as a zombie (seen on a loaded
+    # fresh clone: then there is nothing left to say).
+    assert _stale_new_segments(before) == [], stderr
 
 
 def test_stale_segment_cleanup_spares_held_locks_and_names_not_given(tmp_path):
