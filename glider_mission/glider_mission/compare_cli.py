@@ -12,6 +12,7 @@ import json
 import logging
 import os
 import pathlib
+import signal
 import subprocess
 import sys
 import time
@@ -162,6 +163,10 @@ def _scenario_pairs(presets) -> list[tuple[str, str]]:
     return [(p, p) for p in presets]
 
 
+def _raise_interrupt(_signum, _frame):
+    raise KeyboardInterrupt
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     try:
@@ -170,6 +175,9 @@ def main(argv: list[str] | None = None) -> int:
         return int(exc.code or 0)
     start = time.perf_counter()
     from glider_mission import aggregate, sweep, tuning
+
+    # SIGTERM (a supervisor, a batch system) stops the sweep as Ctrl-C does.
+    signal.signal(signal.SIGTERM, _raise_interrupt)
 
     repo = pathlib.Path(__file__).resolve().parents[2]
     out = pathlib.Path(args.out).resolve()
@@ -258,12 +266,21 @@ def main(argv: list[str] | None = None) -> int:
         outcome = run("evaluation", specs)
         if any(r["status"] == "failed" for r in outcome.rows):
             status = 1
+    except KeyboardInterrupt:
+        # Ctrl-C (or SIGTERM, below): every finished run is already in results.csv with its
+        # record; the rerun skips them. Running tasks are abandoned with the cluster.
+        print(f"\ncompare.sh: interrupted; the finished runs are kept in {out / sweep.RESULTS_FILE}: run the same "
+              "command again to resume", file=sys.stderr, flush=True)
+        status = 130
     finally:
         if client is not None:
             cluster = getattr(client, "cluster", None)
-            client.close()
+            # Bounded: closing waits for the workers, which may be in the middle of a 25 h mission.
+            client.close(timeout=5)
             if cluster is not None and not args.scheduler:
-                cluster.close()
+                cluster.close(timeout=5)
+    if status == 130:
+        return status
 
     rows = aggregate.load_results(out)
     summary_path = aggregate.write_summary(out)
