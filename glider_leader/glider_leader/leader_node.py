@@ -147,7 +147,9 @@ class LeaderNode(LockstepNode):
         self._inboxes = {s: m for s, m in self._inboxes.items() if s >= k0 - 1}
         self._next_step = k0
         relayed = list(self._inboxes[k0 - 1].relayed_announcements)
-        if self.rotation and relayed:
+        # Never resume backwards: after a resync this incarnation may already have evaluated
+        # beyond what the inbox says the fleet holds (seen: evaluation index 2 issued twice).
+        if self.rotation and relayed and int(relayed[-1].evaluation_index) > self.latest_evaluation_index:
             ann = relayed[-1]
             self.evaluator.resume(int(ann.leader_id) - 1, int(ann.evaluation_index), int(ann.step_index))
             self.latest_evaluation_index = int(ann.evaluation_index)
