@@ -15,7 +15,7 @@ import pytest
 from testing_helpers import REPO, kill_mission, mission_progress, run, wait_for
 
 SCRIPTS = REPO / "bringup_scripts"
-STEPS = 300
+STEPS = 1500  # long enough (about 40 s each) that both graph probes run while both missions fly
 
 pytestmark = pytest.mark.fault
 
@@ -91,7 +91,7 @@ def test_two_missions_on_two_domains_do_not_see_each_other(ros_env, tmp_path):
           f"{ {k: s['bag_messages'] for k, s in summaries.items()} }")
     # Each domain's graph: its own nodes, each exactly once (the same names exist in the other).
     for k, n in runs.items():
-        assert all(0 <= probed_while[k] for k in runs)
+        assert all(0 <= probed_while[k] < STEPS for k in runs), probed_while  # probed while both flew
         assert graphs[k]["nodes"] == _expected_nodes(n), graphs[k]["nodes"]
     assert "/glider_3/control_command" in graphs["a"]["topics"]
     assert not any(t.startswith("/glider_3/") for t in graphs["b"]["topics"]), graphs["b"]["topics"]

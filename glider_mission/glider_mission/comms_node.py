@@ -215,6 +215,10 @@ class CommsNode(LockstepNode):
 
     def _try_route(self) -> None:
         while self._next_step in self._steps and self._ready(self._steps[self._next_step]):
+            if self.final_step is not None and self._next_step >= self.final_step:
+                # s_T is published for the record, not stepped on: once the controllers leave at
+                # the end nobody is waited for, and routing it would add an inbox after the mission.
+                return
             k = self._next_step
             self._route(k, self._steps.pop(k))
             self._next_step = k + 1

@@ -157,8 +157,12 @@ class LockstepNode(Node):
         self.create_timer(0.5, self._check_simulator_lost, clock=self._watch_clock)
         return SubscriptionEventCallbacks(liveliness=self._on_simulator_liveliness, use_default_callbacks=False)
 
-    def _on_mission_complete(self, _msg) -> None:
+    #: T, the step at which the mission ended (from /simulation/complete); None before.
+    final_step: int | None = None
+
+    def _on_mission_complete(self, msg) -> None:
         self._mission_complete = True
+        self.final_step = int(msg.step_index)
 
     def _on_simulator_liveliness(self, status) -> None:
         alive = liveliness_transition(status)
