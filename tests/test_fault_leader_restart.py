@@ -9,6 +9,8 @@ import json
 import os
 import signal
 import subprocess
+
+import pytest
 from testing_helpers import REPO, kill_mission, mission_progress, wait_for
 
 SCRIPTS = REPO / "bringup_scripts"
@@ -26,6 +28,7 @@ def _scenario(tmp_path):
     return path
 
 
+@pytest.mark.fault
 def test_killed_leader_keeps_the_fleet_leader_and_a_restarted_one_continues(own_domain_env, tmp_path):
     out = tmp_path / "run"
     scenario = _scenario(tmp_path)
