@@ -11,28 +11,11 @@ import os
 import subprocess
 
 import pytest
-from testing_helpers import REPO
+from testing_helpers import REPO, process_alive, stale_new_segments
 
 from glider_mission import shm_cleanup
 
 RUNS = 20
-
-
-def _stale_since(before: set[str]) -> list[str]:
-    return [n for n in sorted(shm_cleanup.fastdds_entries() - before)
-            if n.endswith(shm_cleanup.LOCK_SUFFIX) and not shm_cleanup._owner_alive(shm_cleanup.SHM_DIR / n)]
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    try:
-        with open(f"/proc/{pid}/stat") as f:
-            return f.read().split(") ", 1)[1][0] != "Z"
-    except OSError:
-        return False
 
 
 def _open_files() -> int:
@@ -67,10 +50,10 @@ def test_twenty_missions_back_to_back_leave_nothing_behind(own_domain_env, tmp_p
         pids = list(json.loads((out / "pids.json").read_text()).values())
         all_pids += pids
         # Each run's nodes are gone when run_mission.sh returns.
-        assert not [p for p in pids if _alive(p)], f"run {run}: nodes still running"
+        assert not [p for p in pids if process_alive(p)], f"run {run}: nodes still running"
     assert all(s["steps"] == 30 and s["deadline_misses"] == 0 for s in summaries)
-    assert not [p for p in all_pids if _alive(p)]
-    stale = _stale_since(before)
+    assert not [p for p in all_pids if process_alive(p)]
+    stale = stale_new_segments(before)
     assert stale == [], f"{len(stale)} stale shared-memory files of these runs: {stale[:5]}"
     assert _open_files() <= files_before + 2
     # The recorder's peak memory does not creep up from run to run (same mission each time).

@@ -10,10 +10,11 @@ import json
 import os
 import signal
 import subprocess
-import pytest
-from testing_helpers import REPO, kill_mission, mission_progress, wait_for
 
-from glider_mission.shm_cleanup import SHM_DIR, fastdds_entries, remove_stale_segments
+import pytest
+from testing_helpers import REPO, kill_mission, mission_progress, process_alive, stale_new_segments, wait_for
+
+from glider_mission.shm_cleanup import fastdds_entries, remove_stale_segments
 
 RUN_MISSION = REPO / "bringup_scripts" / "run_mission.sh"
 
@@ -26,27 +27,6 @@ def _three_glider_scenario(tmp_path):
     path = tmp_path / "three.yaml"
     path.write_text(dump_scenario(scenario_from_mapping(mapping)))
     return path
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    # A zombie (exited, not yet reaped by a dead parent's reaper) counts as gone.
-    try:
-        with open(f"/proc/{pid}/stat") as f:
-            return f.read().split(") ", 1)[1][0] != "Z"
-    except OSError:
-        return False
-
-
-def _stale_new_segments(before: set[str]) -> list[str]:
-    """Fast DDS lock files that appeared since ``before`` and that no live process holds."""
-    from glider_mission import shm_cleanup
-
-    return [n for n in sorted(fastdds_entries() - before)
-            if n.endswith(shm_cleanup.LOCK_SUFFIX) and not shm_cleanup._owner_alive(SHM_DIR / n)]
 
 
 def test_several_controllers_in_one_process_fly_the_engine_trajectories(own_domain_env, tmp_path):
@@ -77,7 +57,7 @@ def test_sigkill_of_the_launcher_leaves_no_node_running_and_the_bag_closed(own_d
         # run_mission.sh execs the Python launcher: the script's pid is the launcher's.
         os.kill(launcher.pid, signal.SIGKILL)
         launcher.wait()
-        wait_for(lambda: not any(_alive(p) for p in pids.values()), 20, "every node to exit after the launcher died")
+        wait_for(lambda: not any(process_alive(p) for p in pids.values()), 20, "every node to exit after the launcher died")
     finally:
         kill_mission(out, launcher)
     # The recorder got SIGTERM (parent-death signal) and closed the bag as on Ctrl-C.
@@ -104,17 +84,17 @@ def test_a_killed_node_leaves_no_shared_memory_and_ctrl_c_stops_everything(own_d
         os.kill(pids["controller_2"], signal.SIGKILL)
         killed_at = mission_progress(out)
         wait_for(lambda: mission_progress(out) >= killed_at + 30, 60, "the mission to go on without controller 2")
-        assert _stale_new_segments(before), "expected the killed controller's segment in /dev/shm"
+        assert stale_new_segments(before), "expected the killed controller's segment in /dev/shm"
         os.killpg(launcher.pid, signal.SIGINT)  # Ctrl-C in the launcher's terminal
         _, stderr = launcher.communicate(timeout=30)
-        wait_for(lambda: not any(_alive(p) for p in pids.values()), 20, "every node to exit after Ctrl-C")
+        wait_for(lambda: not any(process_alive(p) for p in pids.values()), 20, "every node to exit after Ctrl-C")
     finally:
         kill_mission(out, launcher)
     assert launcher.returncode == 1 and "interrupted" in stderr, stderr
     # Nothing of this run is left: the launcher removed the dead node's segment (and says so),
     # unless a live Fast DDS participant had already removed it as a zombie (seen on a loaded
     # fresh clone: then there is nothing left to say).
-    assert _stale_new_segments(before) == [], stderr
+    assert stale_new_segments(before) == [], stderr
 
 
 def test_stale_segment_cleanup_spares_held_locks_and_names_not_given(tmp_path):

@@ -65,3 +65,26 @@ def kill_mission(out: pathlib.Path, *procs) -> None:
         if proc is not None and proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
+
+
+def process_alive(pid: int) -> bool:
+    """Whether ``pid`` runs; a zombie (exited, not yet reaped) counts as gone."""
+    import os
+
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().split(") ", 1)[1][0] != "Z"
+    except OSError:
+        return False
+
+
+def stale_new_segments(before: set[str]) -> list[str]:
+    """Fast DDS lock files that appeared since ``before`` and that no live process holds."""
+    from glider_mission import shm_cleanup
+
+    return [n for n in sorted(shm_cleanup.fastdds_entries() - before)
+            if n.endswith(shm_cleanup.LOCK_SUFFIX) and not shm_cleanup._owner_alive(shm_cleanup.SHM_DIR / n)]
