@@ -19,7 +19,7 @@ import pathlib
 from dataclasses import dataclass
 from typing import Iterable, Mapping, Sequence
 
-from glider_mission.sweep import COLUMNS, RESULTS_FILE, read_results_raw, _write_csv
+from glider_mission.sweep import COLUMNS, RESULTS_FILE, read_plan, read_results_raw, _write_csv
 
 #: Indicators summarised by default (results.csv columns).
 SUMMARY_INDICATORS = ("reconfiguration_time_h", "max_relative_deflection_m", "lateral_distance_std_m",
@@ -108,9 +108,23 @@ def parse_row(raw: Mapping[str, str]) -> ResultRow:
     return ResultRow(**values)
 
 
-def load_results(results_dir: str | os.PathLike) -> list[ResultRow]:
-    """Every row of RESULTS_DIR/results.csv, typed, in file order (empty when there is none)."""
-    return [parse_row(raw) for raw in read_results_raw(pathlib.Path(results_dir) / RESULTS_FILE)]
+def load_results(results_dir: str | os.PathLike, current_only: bool = True) -> list[ResultRow]:
+    """The rows of RESULTS_DIR/results.csv, typed, in file order (empty when there is none).
+
+    Parameters
+    ----------
+    results_dir : path
+    current_only : bool
+        When RESULTS_DIR/plan.json exists (compare.sh writes it), only the rows of its plan:
+        rows of earlier plans (superseded tuned gains, other seeds) stay in results.csv but
+        are not summarised. False: every row.
+    """
+    rows = [parse_row(raw) for raw in read_results_raw(pathlib.Path(results_dir) / RESULTS_FILE)]
+    plan = read_plan(results_dir) if current_only else None
+    if plan is None:
+        return rows
+    current = {run_id for ids in plan.values() for run_id in ids}
+    return [r for r in rows if r.run_id in current]
 
 
 def t_quantile_975(dof: int) -> float:

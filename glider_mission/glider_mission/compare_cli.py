@@ -37,17 +37,23 @@ EPILOG = """\
 Stages (RESULTS_DIR = --out; layout in docs/evaluation.md):
   1. tuning      conventional MPC (36 points) and ADRC (81 points, 27 invalid) on the paper's
                  grids, on --tuning-seeds seeds (from 100001) of each --tuning-presets preset;
-                 objective: mean lateral_distance_std_m; --tune-dmpc tunes the DMPC too.
-                 Writes tuned.yaml.
+                 objective: mean lateral_distance_std_m (the paper's), by default guarded: a
+                 point whose run did not reconfigure or exceeded --tuning-deflection-limit-m
+                 is not a candidate (--tuning-objective paper: the literal one). --tune-dmpc
+                 tunes the DMPC too. Writes tuned.yaml.
   2. sensitivity the DMPC on Figure 5's grid (w_e x Psi_th, 6 x 6) on the first tuning seed of
                  each --sensitivity-presets preset.
   3. comparison the three controllers (tuned) on the default scenario and on --seeds seeds
-                 (1 .. N) of each --presets preset.
+                 (1 .. N) of each --presets preset; every tuned controller also with its
+                 paper parameters (variant 'paper': Table 1 / Table 3) unless
+                 --no-paper-baselines.
   4. ablation    the DMPC with each enhancement switched off in turn, on the first
                  --ablation-seeds evaluation seeds of each preset.
   then summary.csv, --ros K runs over DDS, bringup_scripts/report.sh RESULTS_DIR --out
   RESULTS_DIR/report (when that script exists), and the wall time of the whole comparison.
-A rerun with the same --out skips every finished run (resume after a kill).
+A rerun with the same --out skips every finished run (resume after a kill). plan.json names
+the runs of the last plan: summary and report use only those (rows of an earlier plan, e.g.
+of superseded tuned gains, stay in results.csv).
 Exit status: 0 done; 2 bad argument (nothing written); 1 a stage, the DDS check or the report failed.
 """
 
@@ -75,6 +81,18 @@ def _scheduler(text: str) -> str:
     return address
 
 
+def _positive_metres(flag: str):
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            value = float("nan")
+        if not (value > 0.0 and value < float("inf")):
+            raise argparse.ArgumentTypeError(f"{flag} {text!r}: allowed a finite number of metres > 0")
+        return value
+    return parse
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = Parser(prog="compare.sh", description=__doc__.split("\n\n")[0], epilog=EPILOG,
                formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -95,7 +113,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--tuning-seeds", type=int_at_least("--tuning-seeds", 1), default=None,
                    help="tuning seeds per tuning preset (default 1)")
     p.add_argument("--tuning-presets", type=_preset_list("--tuning-presets"), default=None, metavar="LIST",
-                   help="presets of the tuning runs (default moderate; --quick: --presets)")
+                   help="presets of the tuning runs (default moderate,strong; --quick: --presets)")
+    p.add_argument("--tuning-objective", choices=("guarded", "paper"), default="guarded",
+                   help="guarded (default): the paper's lateral std among points whose every tuning run "
+                        "reconfigured within the deflection limit; paper: the literal objective")
+    p.add_argument("--tuning-deflection-limit-m", type=_positive_metres("--tuning-deflection-limit-m"),
+                   default=None, metavar="M",
+                   help="the guarded objective's limit on max_relative_deflection_m (default: twice the largest "
+                        "formation spacing of the tuning scenarios, 800 m for the shipped ones)")
+    p.add_argument("--no-paper-baselines", action="store_true",
+                   help="compare the tuned baselines only (default: also with their paper parameters)")
     p.add_argument("--tune-dmpc", action="store_true",
                    help="also tune the DMPC's Q, R, Np on the MPC grid (same seeds); default: Table 1's values")
     p.add_argument("--sensitivity-presets", type=_preset_list("--sensitivity-presets"), default=None,
@@ -123,7 +150,7 @@ def resolve_args(args: argparse.Namespace, parser: argparse.ArgumentParser) -> a
     args.presets = args.presets or (QUICK["presets"] if quick else DEFAULT_PRESETS)
     args.steps = args.steps if args.steps is not None else (QUICK["steps"] if quick else None)
     args.tuning_seeds = args.tuning_seeds or (QUICK["tuning_seeds"] if quick else 1)
-    args.tuning_presets = args.tuning_presets or (args.presets if quick else ("moderate",))
+    args.tuning_presets = args.tuning_presets or (args.presets if quick else ("moderate", "strong"))
     args.sensitivity_presets = args.sensitivity_presets or (args.presets if quick else ("moderate",))
     args.ablation_seeds = args.ablation_seeds or (QUICK["ablation_seeds"] if quick else min(3, args.seeds))
     from glider_mission.tuning import TUNING_SEED_BASE
@@ -131,6 +158,9 @@ def resolve_args(args: argparse.Namespace, parser: argparse.ArgumentParser) -> a
     if args.seeds >= TUNING_SEED_BASE:
         parser.error(f"--seeds {args.seeds}: allowed 1 .. {TUNING_SEED_BASE - 1} (evaluation seeds stay below the "
                      f"tuning seeds {TUNING_SEED_BASE + 1} ...)")
+    if args.tuning_objective == "paper" and args.tuning_deflection_limit_m is not None:
+        parser.error(f"--tuning-deflection-limit-m {args.tuning_deflection_limit_m:g}: only with "
+                     "--tuning-objective guarded (the paper's objective has no guard)")
     if args.ablation_seeds > args.seeds:
         parser.error(f"--ablation-seeds {args.ablation_seeds}: allowed 1 .. --seeds = {args.seeds}")
     skip = tuple(s for s in args.skip.replace(",", " ").split() if s)
@@ -216,7 +246,9 @@ def main(argv: list[str] | None = None) -> int:
         # 1. Tuning: the same tuning scenarios and seeds for every tuned controller.
         seeds_t = tuning.tuning_seeds(args.tuning_seeds)
         scen_t = _scenario_pairs(args.tuning_presets)
+        objective = _tuning_objective(args)
         tuned_overrides: dict[str, dict] = {}
+        planned = []
         if "tuning" not in args.skip:
             controllers = ["conventional_mpc", "adrc"] + (["enhanced_dmpc"] if args.tune_dmpc else [])
             plans = []
@@ -224,18 +256,25 @@ def main(argv: list[str] | None = None) -> int:
                 grid = tuning.TUNING_GRIDS[name]()
                 plans.append(tuning.tuning_plan(name, grid.reduced() if args.quick else grid, scen_t, seeds_t,
                                                 args.steps))
+            planned += [s for plan in plans for s in plan.specs]
+            sweep.write_plan(out, planned, ("tuning",))
             outcome = run("tuning", [s for plan in plans for s in plan.specs])
             by_id = {r["run_id"]: r for r in outcome.rows}
             chosen = []
+            print(f"compare.sh: tuning objective: {objective.describe()}", flush=True)
             for plan in plans:
-                tuned, _ = tuning.select(plan, by_id)
+                tuned, _ = tuning.select(plan, by_id, objective)
                 chosen.append(tuned)
                 tuned_overrides[plan.controller] = tuned.overrides
                 shown = "none valid: keeps its paper parameters" if tuned.values is None else \
                     f"{plan.grid.point_label(tuned.values)} (objective {tuned.objective_lateral_distance_std_m:.1f} m)"
                 print(f"compare.sh: tuned {plan.controller}: {shown}; {tuned.valid_points}/{tuned.grid_size} "
-                      "points valid", flush=True)
-            tuning.write_tuned(out, chosen, seeds_t, scen_t, args.steps)
+                      f"points candidates{_excluded_text(tuned.excluded)}", flush=True)
+                if tuned.paper_choice and tuned.paper_choice["values"] != tuned.values:
+                    print(f"compare.sh:   (the paper's literal objective would pick "
+                          f"{plan.grid.point_label(tuned.paper_choice['values'])}, "
+                          f"{tuned.paper_choice['objective_lateral_distance_std_m']:.1f} m)", flush=True)
+            tuning.write_tuned(out, chosen, seeds_t, scen_t, args.steps, objective)
         elif (out / tuning.TUNED_FILE).is_file():
             tuned_overrides = tuning.read_tuned(out / tuning.TUNED_FILE)
             print(f"compare.sh: tuning skipped; using {out / tuning.TUNED_FILE}", flush=True)
@@ -251,18 +290,26 @@ def main(argv: list[str] | None = None) -> int:
         evaluation_seeds = range(1, args.seeds + 1)
         dmpc_base = tuned_overrides.get("enhanced_dmpc", {})
         for controller in sweep.CONTROLLERS:
-            overrides = tuned_overrides.get(controller, {})
-            variant = "tuned" if overrides else "paper"
-            # The default scenario with its own seed, then the presets' realisations.
-            specs.append(sweep.RunSpec("comparison", controller, "default", _default_seed(), variant, "",
-                                       overrides, args.steps))
-            specs += [sweep.RunSpec("comparison", controller, p, s, variant, p, overrides, args.steps)
-                      for p in args.presets for s in evaluation_seeds]
+            tuned = tuned_overrides.get(controller, {})
+            variants = [("tuned", tuned)] if tuned else []
+            # The paper's parameters (Table 1 / Table 3) beside the tuned ones: the paper's
+            # tuning objective is open to doubt (docs/reproduction.md), so both are reported.
+            if not tuned or not args.no_paper_baselines:
+                variants.append(("paper", {}))
+            for variant, overrides in variants:
+                # The default scenario with its own seed, then the presets' realisations.
+                specs.append(sweep.RunSpec("comparison", controller, "default", _default_seed(), variant, "",
+                                           overrides, args.steps))
+                specs += [sweep.RunSpec("comparison", controller, p, s, variant, p, overrides, args.steps)
+                          for p in args.presets for s in evaluation_seeds]
         if "ablation" not in args.skip:
             for variant, switches in ABLATIONS.items():
                 overrides = sweep.deep_merge(dmpc_base, {"controller": {"dmpc": {"features": switches}}})
                 specs += [sweep.RunSpec("ablation", "enhanced_dmpc", p, s, variant, p, overrides, args.steps)
                           for p in args.presets for s in range(1, args.ablation_seeds + 1)]
+        planned += specs
+        sweep.write_plan(out, planned, tuple(st for st in ("sensitivity", "comparison", "ablation")
+                                               if st == "comparison" or st not in args.skip))
         outcome = run("evaluation", specs)
         if any(r["status"] == "failed" for r in outcome.rows):
             status = 1
@@ -309,6 +356,31 @@ def main(argv: list[str] | None = None) -> int:
     return status
 
 
+def _tuning_objective(args: argparse.Namespace):
+    """The TuningObjective of the arguments; the guarded limit defaults to twice the largest
+    formation spacing of the tuning scenarios (a follower further off has left its slot by
+    more than a neighbour's distance)."""
+    from glider_mission.cli import resolve_scenario
+    from glider_mission.tuning import TuningObjective
+
+    if args.tuning_objective == "paper":
+        return TuningObjective("paper")
+    limit = args.tuning_deflection_limit_m
+    if limit is None:
+        spacings = []
+        for preset in args.tuning_presets:
+            formation = resolve_scenario(preset).formation
+            spacings += [formation.along_track_spacing_m, formation.cross_track_spacing_m]
+        limit = 2.0 * max(spacings)
+    return TuningObjective("guarded", float(limit))
+
+
+def _excluded_text(excluded: dict) -> str:
+    if not excluded:
+        return ""
+    return " (not candidates: " + ", ".join(f"{n} {reason}" for reason, n in excluded.items()) + ")"
+
+
 def _default_seed() -> int:
     from glider_mission.cli import resolve_scenario
 
@@ -321,14 +393,14 @@ def print_comparison(summaries) -> None:
     wanted = [s for s in summaries if s.indicator in keys]
     if not wanted:
         return
-    print(f"{'controller':17s} {'preset':9s} {'indicator':26s} {'mean':>10s} {'95% interval':>23s} {'n':>4s} "
-          f"{'undef':>5s} {'paper':>8s}")
+    print(f"{'controller':17s} {'variant':7s} {'preset':9s} {'indicator':26s} {'mean':>10s} {'95% interval':>23s} "
+          f"{'n':>4s} {'undef':>5s} {'paper':>8s}")
     for s in wanted:
-        _, controller, _, preset = s.key
+        _, controller, variant, preset = s.key
         mean = "n/a" if s.mean is None else f"{s.mean:.1f}"
         ci = "" if s.ci95_low is None else f"[{s.ci95_low:.1f}, {s.ci95_high:.1f}]"
         paper = "" if s.paper is None else f"{s.paper:.1f}"
-        print(f"{controller:17s} {preset or 'default':9s} {s.indicator:26s} {mean:>10s} {ci:>23s} {s.n:4d} "
+        print(f"{controller:17s} {variant:7s} {preset or 'default':9s} {s.indicator:26s} {mean:>10s} {ci:>23s} {s.n:4d} "
               f"{s.n_undefined:5d} {paper:>8s}")
 
 

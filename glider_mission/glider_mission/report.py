@@ -729,9 +729,20 @@ def _mean_pm(stat: Mapping | None, digits: int = 1) -> tuple[str, str, str]:
     return f"{_fmt(stat['mean'], digits)} \u00b1 {std}", ci, str(stat["n"])
 
 
+def _superseded_count(root: pathlib.Path, current: int) -> int:
+    from glider_mission import aggregate
+
+    try:
+        return len(aggregate.load_results(root, current_only=False)) - current
+    except (OSError, ValueError):
+        return 0
+
+
 def _controller_order(entry: Mapping) -> tuple:
     c = str(entry.get("controller"))
-    return (CONTROLLERS.index(c) if c in CONTROLLERS else len(CONTROLLERS), c)
+    # Within a controller: its tuned parameters first, then the paper's.
+    return (CONTROLLERS.index(c) if c in CONTROLLERS else len(CONTROLLERS), c, entry.get("variant") != "tuned",
+            str(entry.get("variant", "")))
 
 
 def _representative_rows(rows: Sequence[Mapping]) -> dict[str, Mapping]:
@@ -741,7 +752,11 @@ def _representative_rows(rows: Sequence[Mapping]) -> dict[str, Mapping]:
     for controller in sorted({str(r.get("controller")) for r in rows},
                              key=lambda c: (CONTROLLERS.index(c) if c in CONTROLLERS else 99, c)):
         mine = [r for r in rows if r.get("controller") == controller and r.get("status") == "ok" and r.get("record")]
-        for candidates in ([r for r in mine if r.get("study") == "comparison" and r.get("scenario") == "default"],
+        # The tuned variant (what the comparison is about) before the paper's parameters.
+        tuned = [r for r in mine if r.get("variant") == "tuned"]
+        mine = tuned + [r for r in mine if r.get("variant") != "tuned"] if tuned else mine
+        for candidates in ([r for r in tuned if r.get("study") == "comparison" and r.get("scenario") == "default"],
+                           [r for r in mine if r.get("study") == "comparison" and r.get("scenario") == "default"],
                            [r for r in mine if r.get("study") == "comparison"], mine):
             if candidates:
                 out[controller] = min(candidates, key=lambda r: (r.get("seed") is None, r.get("seed") or 0,
@@ -770,6 +785,10 @@ def build_results_report(results_dir: os.PathLike | str) -> tuple[str, dict[str,
     rows = load_results_rows(root)
     figures: dict[str, bytes] = {}
     body = [_source_html(root, "results directory")]
+    superseded = _superseded_count(root, len(rows))
+    if superseded:
+        body.append(f'<p class="note">{superseded} rows of results.csv belong to an earlier plan (plan.json: '
+                    "superseded tuned gains, other seeds or stages) and are left out of this report.</p>")
     # Runs per study and status.
     studies = sorted({str(r.get("study")) for r in rows})
     statuses = ("ok", "invalid", "failed")
@@ -786,7 +805,7 @@ def build_results_report(results_dir: os.PathLike | str) -> tuple[str, dict[str,
     # Comparison per preset.
     comparison = [r for r in rows if r.get("study") == "comparison"]
     body.append("<h2>Comparison (Table 4)</h2>")
-    comp_summary = summarise_rows(comparison, ("scenario", "preset", "controller"))
+    comp_summary = summarise_rows(comparison, ("scenario", "preset", "controller", "variant"))
     if not comp_summary:
         body.append("<p>No comparison run.</p>")
     else:
@@ -801,10 +820,10 @@ def build_results_report(results_dir: os.PathLike | str) -> tuple[str, dict[str,
                                 key=_controller_order):
                 stat = entry.get(key) or {}
                 ref = "n/a" if stat.get("paper") is None else _fmt(stat["paper"])
-                table_rows.append((label, entry["controller"], *_mean_pm(stat),
+                table_rows.append((label, entry["controller"], entry["variant"], *_mean_pm(stat),
                                    str(stat.get("n_undefined", 0)), str(stat.get("n_not_ok", 0)), ref))
-        body.append(_table(("indicator", "controller", "mean \u00b1 std", "95 % CI", "n", "undefined", "not ok",
-                            "paper (Table 4)"), table_rows, left_columns=2))
+        body.append(_table(("indicator", "controller", "parameters", "mean \u00b1 std", "95 % CI", "n", "undefined",
+                            "not ok", "paper (Table 4)"), table_rows, left_columns=3))
     # Tuning.
     body.append("<h2>Tuning</h2>")
     tuned = root / "tuned.yaml"

@@ -582,6 +582,53 @@ def ros_check(rows: Sequence[Mapping], results_dir: str | os.PathLike, k: int, r
     return out_rows
 
 
+#: RESULTS_DIR/plan.json: the run ids of the last compare.sh plan, per study (see write_plan).
+PLAN_FILE = "plan.json"
+PLAN_FORMAT = "glider_mission.plan/1"
+
+
+def write_plan(results_dir: str | os.PathLike, specs: Sequence[RunSpec], studies: Sequence[str]) -> pathlib.Path:
+    """Record which rows of results.csv are current: the run ids of ``specs`` for each of ``studies``.
+
+    results.csv keeps every run a RESULTS_DIR ever saw (resume never deletes); when a rerun
+    plans other runs for a study (new tuned gains, fewer seeds), the rows of the earlier plan
+    stay in the table but are no longer current. Studies not in ``studies`` (stages left out
+    by --skip) keep the run ids the previous plan.json gave them. Written atomically.
+    """
+    root = pathlib.Path(results_dir)
+    previous = read_plan(root) or {}
+    by_study = {study: ids for study, ids in previous.items() if study not in studies}
+    for study in studies:
+        by_study[study] = sorted({s.run_id for s in specs if s.study == study})
+    path = root / PLAN_FILE
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    tmp.write_text(json.dumps({"format": PLAN_FORMAT, "studies": by_study}, indent=1) + "\n", encoding="utf-8")
+    os.replace(tmp, path)
+    return path
+
+
+def read_plan(results_dir: str | os.PathLike) -> dict[str, list[str]] | None:
+    """{study: run ids} of RESULTS_DIR/plan.json; None when there is none.
+
+    Raises
+    ------
+    ValueError
+        plan.json is unreadable or not of this format.
+    """
+    path = pathlib.Path(results_dir) / PLAN_FILE
+    if not path.is_file():
+        return None
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as err:
+        raise ValueError(f"{path}: cannot read: {err}") from None
+    studies = data.get("studies") if isinstance(data, dict) else None
+    if not isinstance(data, dict) or data.get("format") != PLAN_FORMAT or not isinstance(studies, dict) or \
+            not all(isinstance(v, list) and all(isinstance(i, str) for i in v) for v in studies.values()):
+        raise ValueError(f"{path}: not a {PLAN_FORMAT} file")
+    return {str(k): list(v) for k, v in studies.items()}
+
+
 def _write_csv(path: pathlib.Path, columns: Sequence[str], rows: Iterable[Mapping]) -> None:
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")

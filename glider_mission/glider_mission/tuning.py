@@ -15,11 +15,16 @@ docs/reproduction.md, "Evaluation (issue 7): choices"):
 * RUI sensitivity (Figure 5): w_e in {0.3, 0.4, ..., 0.8} with w_v = 1 - w_e, and
   Psi_th in {0.4, 0.5, ..., 0.9}: 36 points.
 
-Objective of a grid point: the mean over its tuning runs of ``lateral_distance_std_m``
-(glider_mission.metrics); +inf when any of its runs is not 'ok' or has the indicator
-undefined (a point that fails on one tuning current is not a candidate). The smallest
-objective wins; ties go to the first point in grid order. Tuning seeds (from
-``TUNING_SEED_BASE`` + 1) never overlap the evaluation seeds (1 .. N < ``TUNING_SEED_BASE``).
+Objective of a grid point (:class:`TuningObjective`): the mean over its tuning runs of
+``lateral_distance_std_m`` (glider_mission.metrics), the paper's "minimum standard deviation
+of lateral inter-glider distance". A point is a candidate only when every one of its runs is
+'ok' with the indicator defined (a point that fails on one tuning current is not a
+candidate); the 'guarded' objective (the default of compare.sh) also requires that every run
+reconfigured and kept its maximum relative deflection within a limit, because a standard
+deviation does not see a constant offset and the literal objective picks an ADRC that leaves
+the formation (docs/reproduction.md, "The paper's tuning objective selects a degenerate
+ADRC"). The smallest objective wins; ties go to the first point in grid order. Tuning seeds
+(from ``TUNING_SEED_BASE`` + 1) never overlap the evaluation seeds (1 .. N < ``TUNING_SEED_BASE``).
 """
 
 from __future__ import annotations
@@ -228,21 +233,93 @@ def grid_search(objective: Callable[[dict], float], grid: Grid) -> GridSearchRes
     return GridSearchResult(best_point=best_point, best_value=best_value, evaluations=tuple(evaluations))
 
 
-def objective_from_rows(rows: Sequence[Mapping]) -> float:
+#: The objectives :class:`TuningObjective` knows.
+OBJECTIVES = ("guarded", "paper")
+
+
+@dataclass(frozen=True)
+class TuningObjective:
+    """How a grid point's tuning runs are scored.
+
+    Attributes
+    ----------
+    name : str
+        'paper': the mean ``lateral_distance_std_m`` (m) of the runs, every run 'ok' with it
+        defined. 'guarded': the same value, but a point is a candidate only when, in every
+        run, the formation also reconfigured and ``max_relative_deflection_m`` stayed at or
+        below ``deflection_limit_m``.
+    deflection_limit_m : float or None
+        The guarded objective's deflection limit (m), > 0; None for 'paper'.
+    """
+
+    name: str = "guarded"
+    deflection_limit_m: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.name not in OBJECTIVES:
+            raise ValueError(f"tuning objective {self.name!r}: allowed {', '.join(OBJECTIVES)}")
+        if self.name == "guarded":
+            limit = self.deflection_limit_m
+            if limit is None or not math.isfinite(float(limit)) or float(limit) <= 0.0:
+                raise ValueError(f"guarded tuning objective: deflection_limit_m = {limit!r}: allowed a finite "
+                                 "number > 0 (m)")
+        elif self.deflection_limit_m is not None:
+            raise ValueError("paper tuning objective: deflection_limit_m must be None (it has no guard)")
+
+    def describe(self) -> str:
+        base = "mean lateral_distance_std_m over the tuning runs (m); inf when a run is not ok"
+        if self.name == "paper":
+            return base
+        return (f"{base}, did not reconfigure or exceeded max_relative_deflection_m "
+                f"{self.deflection_limit_m:g} m")
+
+    def exclusion(self, rows: Sequence[Mapping]) -> str | None:
+        """Why a point with these runs is not a candidate ('no run', 'not ok', 'undefined',
+        'not reconfigured', 'deflection'); None when it is one."""
+        if not rows:
+            return "no run"
+        for row in rows:
+            value = _number(row.get("lateral_distance_std_m"))
+            if row.get("status") != "ok":
+                return "not ok"
+            if value is None:
+                return "undefined"
+        if self.name == "guarded":
+            for row in rows:
+                if not _truth(row.get("reconfigured")):
+                    return "not reconfigured"
+            for row in rows:
+                deflection = _number(row.get("max_relative_deflection_m"))
+                if deflection is None or deflection > float(self.deflection_limit_m):
+                    return "deflection"
+        return None
+
+    def value(self, rows: Sequence[Mapping]) -> float:
+        """The objective (m) of a point with these runs; +inf when it is not a candidate."""
+        if self.exclusion(rows) is not None:
+            return math.inf
+        return math.fsum(float(r["lateral_distance_std_m"]) for r in rows) / len(rows)
+
+
+def _number(value: Any) -> float | None:
+    if value is None or value == "":
+        return None
+    number = float(value)
+    return number if math.isfinite(number) else None
+
+
+def _truth(value: Any) -> bool:
+    return value is True or (isinstance(value, str) and value.strip().lower() == "true")
+
+
+def objective_from_rows(rows: Sequence[Mapping], objective: TuningObjective = TuningObjective("paper")) -> float:
     """The tuning objective of one grid point from its runs' rows (results.csv dicts).
 
     Mean of ``lateral_distance_std_m`` (m) over the runs; +inf when there is no run, or
-    when any run is not 'ok' or has it undefined.
+    when a run is not 'ok' or has it undefined, or (``objective`` 'guarded') did not
+    reconfigure or exceeded the deflection limit.
     """
-    if not rows:
-        return math.inf
-    values = []
-    for row in rows:
-        value = row.get("lateral_distance_std_m")
-        if row.get("status") != "ok" or value is None or not math.isfinite(float(value)):
-            return math.inf
-        values.append(float(value))
-    return math.fsum(values) / len(values)
+    return objective.value(rows)
 
 
 @dataclass(frozen=True)
@@ -311,6 +388,14 @@ class TunedController:
         Its objective (m).
     grid_size, valid_points, runs : int
         Points in the grid, points with a finite objective, tuning runs.
+    objective : str
+        The objective's name ('guarded' or 'paper').
+    excluded : dict
+        {reason: points} of the points that were not candidates (TuningObjective.exclusion).
+    paper_choice : dict or None
+        With the guarded objective: what the paper's literal objective would have chosen,
+        {'values': ..., 'objective_lateral_distance_std_m': ...} (None when nothing, or when
+        the objective is already the paper's).
     """
 
     controller: str
@@ -321,43 +406,75 @@ class TunedController:
     grid_size: int
     valid_points: int
     runs: int
+    objective: str = "paper"
+    excluded: dict = field(default_factory=dict)
+    paper_choice: dict | None = None
 
 
-def select(plan: TuningPlan, rows_by_id: Mapping[str, Mapping]) -> tuple[TunedController, GridSearchResult]:
-    """Pick the best grid point of a finished tuning plan (``grid_search`` on the rows' objective)."""
+def select(plan: TuningPlan, rows_by_id: Mapping[str, Mapping],
+           objective: TuningObjective = TuningObjective("paper")) -> tuple[TunedController, GridSearchResult]:
+    """Pick the best grid point of a finished tuning plan (``grid_search`` on ``objective``)."""
     table = {json.dumps(point, sort_keys=True, default=list): [rows_by_id[s.run_id] for s in specs
                                                                 if s.run_id in rows_by_id]
              for point, specs in plan.specs_by_point}
-    result = grid_search(lambda p: objective_from_rows(table[json.dumps(p, sort_keys=True, default=list)]),
-                         plan.grid)
+
+    def rows_of(point):
+        return table[json.dumps(point, sort_keys=True, default=list)]
+
+    result = grid_search(lambda p: objective.value(rows_of(p)), plan.grid)
+    excluded: dict[str, int] = {}
+    for point in plan.grid.points():
+        reason = objective.exclusion(rows_of(point))
+        if reason is not None:
+            excluded[reason] = excluded.get(reason, 0) + 1
+    paper_choice = None
+    if objective.name != "paper":
+        literal = grid_search(lambda p: TuningObjective("paper").value(rows_of(p)), plan.grid)
+        if literal.best_point is not None:
+            paper_choice = {"values": {k: _plain(v) for k, v in literal.best_point.items()},
+                            "objective_lateral_distance_std_m": literal.best_value}
     best = result.best_point
     tuned = TunedController(controller=plan.controller, grid=plan.grid.name,
                             values=None if best is None else {k: _plain(v) for k, v in best.items()},
                             overrides={} if best is None else plan.grid.overrides(best),
                             objective_lateral_distance_std_m=None if best is None else result.best_value,
-                            grid_size=plan.grid.size, valid_points=result.finite_points, runs=len(plan.specs))
+                            grid_size=plan.grid.size, valid_points=result.finite_points, runs=len(plan.specs),
+                            objective=objective.name, excluded=excluded, paper_choice=paper_choice)
     return tuned, result
 
 
 def write_tuned(results_dir: str | os.PathLike, tuned: Sequence[TunedController], seeds: Sequence[int],
-                scenarios: Sequence[tuple[str, str]], steps: int | None) -> pathlib.Path:
+                scenarios: Sequence[tuple[str, str]], steps: int | None,
+                objective: TuningObjective = TuningObjective("paper")) -> pathlib.Path:
     """Write RESULTS_DIR/tuned.yaml (atomically): per controller the chosen values and overrides,
-    the objective, the grid size; the tuning seeds and scenarios."""
+    the objective, the grid size, the excluded points (and the literal objective's choice);
+    the tuning seeds and scenarios."""
     root = pathlib.Path(results_dir)
     data = {"format": TUNED_FORMAT,
-            "objective": "mean lateral_distance_std_m over the tuning runs (m); inf when a run is not ok",
+            "objective": objective.describe(),
+            "objective_name": objective.name,
+            "deflection_limit_m": objective.deflection_limit_m,
             "tuning_seeds": [int(s) for s in seeds],
             "tuning_scenarios": [{"scenario": s, "preset": p} for s, p in scenarios],
             "steps": steps,
             "controllers": {t.controller: {"grid": t.grid, "values": t.values, "overrides": t.overrides,
                                            "objective_lateral_distance_std_m": t.objective_lateral_distance_std_m,
                                            "grid_size": t.grid_size, "valid_points": t.valid_points,
-                                           "runs": t.runs} for t in tuned}}
+                                           "runs": t.runs, "excluded_points": dict(t.excluded),
+                                           "paper_objective_choice": t.paper_choice} for t in tuned}}
     path = root / TUNED_FILE
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    tmp.write_text(yaml.safe_dump(data, sort_keys=False, default_flow_style=None, width=100), encoding="utf-8")
+    tmp.write_text(yaml.dump(data, Dumper=_PlainDumper, sort_keys=False, default_flow_style=None, width=100),
+                   encoding="utf-8")
     os.replace(tmp, path)
     return path
+
+
+class _PlainDumper(yaml.SafeDumper):
+    """A SafeDumper that writes a value seen twice twice (no &id001 anchors in tuned.yaml)."""
+
+    def ignore_aliases(self, data) -> bool:
+        return True
 
 
 def read_tuned(path: str | os.PathLike) -> dict[str, dict]:

@@ -12,6 +12,7 @@ import sys
 
 import numpy as np
 import pytest
+import yaml
 
 from glider_dmpc.controller import adrc_config, conventional_mpc_config, enhanced_dmpc_config, make_controller
 from glider_dmpc.modes import TRIGGER_READINGS
@@ -134,6 +135,49 @@ def test_objective_is_inf_when_a_tuning_run_is_not_usable():
     assert tuning.objective_from_rows([ok, {"status": "ok", "lateral_distance_std_m": None}]) == math.inf
     assert tuning.objective_from_rows([ok, {"status": "invalid", "lateral_distance_std_m": None}]) == math.inf
     assert tuning.objective_from_rows([]) == math.inf
+
+
+def _tuning_row(std, reconfigured=True, deflection=300.0, status="ok"):
+    return {"status": status, "lateral_distance_std_m": std, "reconfigured": reconfigured,
+            "max_relative_deflection_m": deflection}
+
+
+def test_guarded_objective_refuses_points_that_leave_the_formation():
+    guarded = tuning.TuningObjective("guarded", 800.0)
+    good = [_tuning_row(10.0), _tuning_row(20.0, deflection=800.0)]
+    assert guarded.value(good) == 15.0 and guarded.exclusion(good) is None
+    # The degenerate ADRC of docs/reproduction.md: small std, 7 km of deflection.
+    degenerate = [_tuning_row(4.4, deflection=7223.0)]
+    assert guarded.value(degenerate) == math.inf and guarded.exclusion(degenerate) == "deflection"
+    assert tuning.TuningObjective("paper").value(degenerate) == 4.4
+    # The CSV spelling of the flag counts as well as the typed one.
+    assert guarded.exclusion([_tuning_row(5.0, reconfigured="false")]) == "not reconfigured"
+    assert guarded.exclusion([_tuning_row(5.0, reconfigured="true")]) is None
+    assert guarded.exclusion([_tuning_row(5.0, deflection=None)]) == "deflection"
+    assert guarded.exclusion([_tuning_row(None)]) == "undefined"
+    assert guarded.exclusion([_tuning_row(None, status="invalid")]) == "not ok"
+    assert guarded.exclusion([]) == "no run"
+
+
+@pytest.mark.parametrize("name, limit", [("guarded", None), ("guarded", 0.0), ("guarded", math.nan),
+                                         ("paper", 800.0), ("literal", None)])
+def test_tuning_objective_refuses_a_bad_definition(name, limit):
+    with pytest.raises(ValueError):
+        tuning.TuningObjective(name, limit)
+
+
+def test_select_with_the_guard_keeps_the_literal_choice_on_record():
+    grid = tuning.Grid("toy", (tuning.GridAxis("k", "controller.adrc.nlsef_gain", (0.5, 1.0, 2.0)),))
+    plan = tuning.tuning_plan("adrc", grid, [("moderate", "moderate")], tuning.tuning_seeds(1))
+    ids = [specs[0].run_id for _, specs in plan.specs_by_point]
+    rows = {ids[0]: _tuning_row(30.0), ids[1]: _tuning_row(9.0, reconfigured=False),
+            ids[2]: _tuning_row(4.0, deflection=5000.0)}
+    tuned, result = tuning.select(plan, rows, tuning.TuningObjective("guarded", 800.0))
+    assert tuned.values == {"k": 0.5} and tuned.objective_lateral_distance_std_m == 30.0
+    assert tuned.excluded == {"not reconfigured": 1, "deflection": 1} and tuned.valid_points == 1
+    assert tuned.paper_choice == {"values": {"k": 2.0}, "objective_lateral_distance_std_m": 4.0}
+    literal, _ = tuning.select(plan, rows)
+    assert literal.values == {"k": 2.0} and literal.paper_choice is None
 
 
 def test_tuning_and_evaluation_seeds_are_disjoint():
@@ -277,6 +321,9 @@ def test_summary_statistics_and_undefined_values():
 
 @pytest.mark.parametrize("argv, names", [
     (["--seeds", "0"], ["--seeds", "'0'"]),
+    (["--tuning-deflection-limit-m", "-5"], ["--tuning-deflection-limit-m", "'-5'"]),
+    (["--tuning-deflection-limit-m", "inf"], ["--tuning-deflection-limit-m", "'inf'"]),
+    (["--tuning-objective", "std"], ["--tuning-objective", "'std'"]),
     (["--presets", "weak,tropical"], ["--presets", "tropical", "weak, moderate, strong"]),
     (["--seeds", "3", "--ablation-seeds", "4"], ["--ablation-seeds", "4", "1 .. --seeds = 3"]),
     (["--seeds", "100000"], ["--seeds", "100000"]),
@@ -321,12 +368,56 @@ def test_quick_comparison_serial_end_to_end(tmp_path, capsys):
     assert {r.status for r in rows if r.study == "tuning" and r.controller == "adrc"} == {"ok", "invalid"}
     tuned = tuning.read_tuned(out / "tuned.yaml")
     assert set(tuned) == {"conventional_mpc", "adrc"}
+    saved = yaml.safe_load((out / "tuned.yaml").read_text())
+    assert saved["objective_name"] == "guarded" and saved["deflection_limit_m"] == 800.0
+    # The formation starts in its slots, so in 8 steps every valid point is a candidate.
+    assert tuned["conventional_mpc"] and tuned["adrc"]
     mpc_rows = [r for r in rows if r.study == "comparison" and r.controller == "conventional_mpc"]
-    assert mpc_rows and all(json.loads(r.params_json) == tuned["conventional_mpc"] for r in mpc_rows)
+    assert {r.variant for r in mpc_rows} == {"paper", "tuned"}
+    assert all(json.loads(r.params_json) == (tuned["conventional_mpc"] if r.variant == "tuned" else {})
+               for r in mpc_rows)
+    assert {r.variant for r in rows if r.controller == "enhanced_dmpc" and r.study == "comparison"} == {"paper"}
     assert (out / "summary.csv").is_file() and (out / "benchmark.json").is_file()
     # A rerun does nothing new.
     assert compare_main(argv) == 0
     assert "(0 runs executed" in capsys.readouterr().out
+    # --no-paper-baselines plans the tuned rows only: the paper rows stay in results.csv,
+    # out of the current plan (and so out of the summary and the report).
+    assert compare_main(argv + ["--no-paper-baselines"]) == 0
+    current = aggregate.load_results(out)
+    everything = aggregate.load_results(out, current_only=False)
+    assert {r.variant for r in current if r.study == "comparison" and r.controller == "adrc"} == {"tuned"}
+    assert {r.variant for r in everything if r.study == "comparison" and r.controller == "adrc"} == \
+        {"tuned", "paper"}
+    summary = (out / "summary.csv").read_text()
+    assert "comparison,adrc,tuned" in summary and "comparison,adrc,paper" not in summary
+    # A guard no point passes (8 steps deflect a few metres): no candidate, so the baselines
+    # keep their paper parameters, and the earlier tuned rows are superseded.
+    assert compare_main(argv + ["--tuning-deflection-limit-m", "0.001"]) == 0
+    saved = yaml.safe_load((out / "tuned.yaml").read_text())
+    assert saved["controllers"]["adrc"]["values"] is None
+    assert saved["controllers"]["adrc"]["excluded_points"]["deflection"] >= 1
+    assert saved["controllers"]["adrc"]["paper_objective_choice"]["values"] is not None
+    current = aggregate.load_results(out)
+    assert {r.variant for r in current if r.study == "comparison" and r.controller != "enhanced_dmpc"} == {"paper"}
+
+
+def test_plan_file_keeps_the_studies_a_rerun_left_out(tmp_path):
+    a = sweep.RunSpec("tuning", "adrc", "weak", 100001, "x", "weak", steps=3)
+    b = sweep.RunSpec("comparison", "adrc", "weak", 1, "paper", "weak", steps=3)
+    c = sweep.RunSpec("comparison", "adrc", "weak", 2, "paper", "weak", steps=3)
+    sweep.write_plan(tmp_path, [a, b], ("tuning", "comparison"))
+    sweep.write_plan(tmp_path, [c], ("comparison",))
+    assert sweep.read_plan(tmp_path) == {"tuning": [a.run_id], "comparison": [c.run_id]}
+    (tmp_path / sweep.PLAN_FILE).write_text('{"format": "other"}')
+    with pytest.raises(ValueError, match="plan.json"):
+        sweep.read_plan(tmp_path)
+
+
+def test_compare_refuses_a_guard_limit_with_the_literal_objective(tmp_path, capsys):
+    assert compare_main(["--tuning-objective", "paper", "--tuning-deflection-limit-m", "500",
+                         "--out", str(tmp_path / "r")]) == 2
+    assert "--tuning-deflection-limit-m" in capsys.readouterr().err and not (tmp_path / "r").exists()
 
 
 def test_ros_check_flies_the_records_scenario_and_compares(tmp_path):
