@@ -151,10 +151,22 @@ def _check_bag_with_independent_readers(bag, counts):
 
 def test_run_mission_bad_arguments_exit_2(ros_env, tmp_path):
     for args, needle in ((["--controller", "pid"], "--controller"), (["--steps", "0"], "--steps"),
-                         ([str(tmp_path / "missing.yaml")], "missing.yaml")):
-        result = run(["bash", str(SCRIPTS / "run_mission.sh"), *args], env=ros_env, timeout_s=120)
+                         ([str(tmp_path / "missing.yaml")], "missing.yaml"),
+                         (["--liveliness-lease-s", "0.1"], "--liveliness-lease-s"),
+                         (["--liveliness-lease-s", "nan"], "[0.5, 600]")):
+        result = run(["bash", str(SCRIPTS / "run_mission.sh"), *args, "--out", str(tmp_path / "out")],
+                     env=ros_env, timeout_s=120)
         assert result.returncode == 2, result.stdout + result.stderr
         assert needle in result.stderr
+        assert not (tmp_path / "out").exists()
+    # The variables the nodes read: refused once by the launcher, naming them, before anything is written.
+    for name, value in (("GLIDER_LIVELINESS_LEASE_S", "two"), ("GLIDER_LIVELINESS_LEASE_S", "1e9"),
+                        ("GLIDER_FAULT_STOP_AT", "2"), ("GLIDER_FAULT_STOP_AT", "0:5")):
+        result = run(["bash", str(SCRIPTS / "run_mission.sh"), "--out", str(tmp_path / "out")],
+                     env=dict(ros_env, **{name: value}), timeout_s=120)
+        assert result.returncode == 2, result.stdout + result.stderr
+        assert f"{name}={value!r}" in result.stderr and "allowed" in result.stderr, result.stderr
+        assert not (tmp_path / "out").exists()
 
 
 def test_a_misspelled_node_parameter_is_refused(ros_env, tmp_path):

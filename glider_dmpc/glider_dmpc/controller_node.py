@@ -21,6 +21,7 @@ from __future__ import annotations
 import array
 import math
 import os
+import signal
 import sys
 from dataclasses import dataclass
 
@@ -35,6 +36,33 @@ from glider_msgs.msg import (ControlCommand, GliderReport, InboxBatch, LockstepS
 from ocean_env.ros import qos, topics
 from ocean_env.ros.lifecycle import LockstepNode, run_nodes
 from ocean_env.ros.params import check_unknown_parameters
+
+#: Fault injection for the reliability tests (docs/reliability.md, item 5): "GLIDER_ID:STEP" makes
+#: that glider's controller stop itself with SIGSTOP when it takes the fix of STEP, before it
+#: answers. A real SIGSTOP (the kernel freezes the process; a SIGCONT from outside resumes it);
+#: the variable only pins the instant to a step, so that a stall is the same in two runs.
+FAULT_STOP_ENV = "GLIDER_FAULT_STOP_AT"
+
+
+def fault_stop_step(glider_id: int, environ=os.environ) -> int | None:
+    """The step at which this glider's controller stops itself (``FAULT_STOP_ENV``), or None.
+
+    Raises
+    ------
+    ValueError
+        The variable is set but not "GLIDER_ID:STEP" with integers >= 1 and >= 0.
+    """
+    text = environ.get(FAULT_STOP_ENV, "").strip()
+    if not text:
+        return None
+    try:
+        gid, step = (int(part) for part in text.split(":"))
+    except ValueError:
+        gid = step = -1
+    if gid < 1 or step < 0:
+        raise ValueError(f"{FAULT_STOP_ENV}={text!r}: allowed GLIDER_ID:STEP (integers, id >= 1, step >= 0)")
+    return step if gid == glider_id else None
+
 
 CONTROLLER_CODES = {"enhanced_dmpc": ControlCommand.CONTROLLER_ENHANCED_DMPC,
                     "conventional_mpc": ControlCommand.CONTROLLER_CONVENTIONAL_MPC,
@@ -119,6 +147,7 @@ class ControllerNode(LockstepNode):
                                                     qos.CONTROL_LIVELY)
         self.report_pub = self.create_publisher(GliderReport, topics.REPORT, qos.CONTROL_LIVELY)
         self._synced = False
+        self._stop_at_step = fault_stop_step(self.params.glider_id)
         self.rejected_trajectories = 0  # received predictions the core refused (NaN, a wrong id)
         # Asking for the simulator's lease makes Fast DDS watch it (with none asked, a killed
         # simulator was only noticed when its participant's 20 s lease ran out).
@@ -187,6 +216,10 @@ class ControllerNode(LockstepNode):
 
     def _step(self, fix_msg: NavigationFix) -> None:
         k = int(fix_msg.step_index)
+        if k == self._stop_at_step:
+            self._stop_at_step = None
+            self.get_logger().warning(f"step {k}: {FAULT_STOP_ENV}: stopping this process (SIGSTOP)")
+            os.kill(os.getpid(), signal.SIGSTOP)
         # The step's time from its index, exactly as the in-process engine computes it.
         fix = OwnFix(self.start_time_s + k * self.dt_s, k, fix_msg.x_m, fix_msg.y_m,
                      fix_msg.heading_rad, fix_msg.speed_through_water_mps, abs(fix_msg.pitch_rad),

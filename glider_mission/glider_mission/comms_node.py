@@ -195,10 +195,27 @@ class CommsNode(LockstepNode):
     def _newest_announcement(self) -> LeaderAnnouncement | None:
         return self._announcements[max(self._announcements)] if self._announcements else None
 
-    def _ready(self, slot: _Step) -> bool:
+    def _closed(self, k: int) -> bool:
+        """Whether the simulator has moved past step k (a state of step k + 1 arrived).
+
+        It only does so before this channel's acknowledgement of k when the step's deadline
+        passed: a controller was stalled (alive, but silent). What did not arrive for k by
+        then would reach nobody in time, so the step is routed with what is here and the
+        missing glider's messages are NODE_DOWN drops for that step; its late messages are
+        then ignored like any for a finished step. Waiting instead would hold the whole
+        fleet's inboxes, and so every other glider, for as long as one controller stalls.
+        """
+        later = self._steps.get(k + 1)
+        return later is not None and bool(later.have_state.any())
+
+    def _ready(self, slot: _Step, closed: bool = False) -> bool:
+        if not slot.have_state.all():
+            return False
+        if closed:
+            return True
         # A controller that is not alive is not waited for: its messages are NODE_DOWN drops.
         alive = self._alive
-        if not slot.have_state.all() or any(t is None for t, a in zip(slot.trajectories, alive) if a):
+        if any(t is None for t, a in zip(slot.trajectories, alive) if a):
             return False
         if self.rotation and not self._leader_alive:
             # Nobody to wait for: route with the newest announcement held.
@@ -214,7 +231,8 @@ class CommsNode(LockstepNode):
         return True
 
     def _try_route(self) -> None:
-        while self._next_step in self._steps and self._ready(self._steps[self._next_step]):
+        while self._next_step in self._steps and \
+                self._ready(self._steps[self._next_step], self._closed(self._next_step)):
             if self.final_step is not None and self._next_step >= self.final_step:
                 # s_T is published for the record, not stepped on: once the controllers leave at
                 # the end nobody is waited for, and routing it would add an inbox after the mission.
@@ -233,6 +251,7 @@ class CommsNode(LockstepNode):
         traj = routing.trajectories
         if slot.leader_ack is not None and self._leader_alive:
             latest = int(slot.leader_ack.latest_evaluation_index)
+            # None for an announcement not here yet: only on a step closed by its deadline.
             announcement = self._announcements.get(latest) if latest >= 0 else None
         else:
             announcement = self._newest_announcement()

@@ -31,6 +31,17 @@ STATE_COLUMNS = ("state/x_m", "state/y_m", "state/heading_rad", "state/speed_mps
                  "state/energy_j")
 
 
+def _lease(name: str):
+    def parse(text: str) -> float:
+        try:
+            from ocean_env.ros.qos import LEASE_ENV, lease_from_environment
+
+            return lease_from_environment({LEASE_ENV: text})
+        except ValueError as err:
+            raise argparse.ArgumentTypeError(f"{name} {text!r}: {str(err).split(': ', 1)[1]}") from None
+    return parse
+
+
 def _positive_float(name: str):
     def parse(text: str) -> float:
         try:
@@ -63,6 +74,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="wall-clock time a step waits for every command (default 30)")
     p.add_argument("--startup-timeout-s", type=_positive_float("--startup-timeout-s"), default=60.0,
                    help="wall-clock time to wait for every node before step 0 (default 60)")
+    p.add_argument("--liveliness-lease-s", type=_lease("--liveliness-lease-s"), default=None, metavar="S",
+                   help="liveliness lease of every node (s, 0.5..600; default 2, or GLIDER_LIVELINESS_LEASE_S): "
+                        "how soon a dead node is noticed, and how long a stalled one is waited for")
     p.add_argument("--gliders-per-process", type=int_at_least("--gliders-per-process", 1), default=1,
                    help="controller nodes hosted by one process (default 1)")
     p.add_argument("--compare-inprocess", action="store_true",
@@ -192,6 +206,20 @@ def main(argv: list[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exc:
         return int(exc.code or 0)
+    if args.liveliness_lease_s is not None:
+        # Every node of the run reads it (ocean_env.ros.qos): they must all offer and ask the same.
+        os.environ["GLIDER_LIVELINESS_LEASE_S"] = repr(args.liveliness_lease_s)
+    try:
+        # Importing the profiles reads the lease variable (and refuses a bad one).
+        from glider_dmpc.controller_node import fault_stop_step
+        from ocean_env.ros.qos import lease_from_environment
+
+        lease_from_environment()
+        fault_stop_step(1)
+    except ValueError as err:
+        # Every node would fail at start-up on it: say so once, before anything is written.
+        sys.stderr.write(f"run_mission.sh: {err}\n")
+        return 2
     from glider_mission.engine import scenario_for_run
     from ocean_env.scenario import ScenarioError, dump_scenario
 

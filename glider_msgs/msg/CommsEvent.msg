@@ -7,7 +7,7 @@ uint8 REASON_DELIVERED=0             # delivered to the destination
 uint8 REASON_SILENT_ZONE=1           # dropped: sender or receiver inside a silent zone
 uint8 REASON_RANGE=2                 # dropped: sender and receiver farther apart than the link range
 uint8 REASON_RANDOM_LOSS=3           # dropped: random loss drawn from the scenario's seeded generator
-uint8 REASON_NODE_DOWN=4             # dropped: the destination (or source) node is not alive
+uint8 REASON_NODE_DOWN=4             # dropped: the destination (or source) node is not alive, or missed the step's deadline
 
 std_msgs/Header header               # stamp: simulated time at which the channel handled the message
 uint64 step_index                    # the simulation step during which the message was handled
