@@ -238,10 +238,6 @@ def test_recorder_nominal_rate_60s(tmp_path, own_domain_env):
 
 
 @pytest.mark.fault
-@pytest.mark.xfail(reason="measured 2026-12-12: at 4600 msg/s (the generator's most, 4.6x nominal) the recorder "
-                          "took 1600 msg/s; its keep-all readers held the backlog (peak RSS 671 MB) and at SIGINT "
-                          "the 3 s drain (recorder_node.DRAIN_LIMIT_S) dropped it uncounted: 600000 sent, 210845 "
-                          "recorded, 132627 counted lost (sequence gaps/DDS events), 256528 neither", strict=False)
 def test_recorder_overload_10x_60s(tmp_path, own_domain_env):
     """10x the nominal rate for 60 s: every message either recorded or counted as lost; memory bounded."""
     check_bag(run_load(tmp_path, own_domain_env, 60.0, 10 * NOMINAL_STEPS_PER_S), expect_no_loss=False)

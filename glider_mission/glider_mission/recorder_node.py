@@ -36,9 +36,15 @@ from glider_mission.bag.schema import SchemaNotFoundError, message_definition, t
 from glider_mission.bag.writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE, BagWriter, BagError, offered_qos_profiles_yaml
 
 NODE_NAME = "recorder"
-# Longest time spent, after SIGINT/SIGTERM, taking the messages DDS has already received.
-DRAIN_LIMIT_S = 3.0
+# Longest time spent, after SIGINT/SIGTERM, recording the messages DDS has already received;
+# then, for at most DRAIN_COUNT_LIMIT_S, what is still there is taken and counted as lost (cheap:
+# no write), so that a backlog at close is counted, not silently dropped. Both within item 1's 5 s.
+DRAIN_LIMIT_S = 2.0
+DRAIN_COUNT_LIMIT_S = 1.5
 DRAIN_IDLE_S = 0.1
+# Messages taken from one subscription before the next is served (drain only).
+DRAIN_BATCH = 64
+DEFAULT_READER_DEPTH = 2000
 METADATA_RECORD = "glider_mission"
 # Written at close: what was recorded and lost per topic, and the recorder's peak memory (docs/bags.md).
 STATS_RECORD = "recorder_stats"
@@ -71,6 +77,7 @@ class RecorderParams:
     compression: str
     flush_period_s: float
     wait_for_clock: bool
+    reader_depth: int
 
 
 def metadata_from_json(text: str) -> dict[str, str]:
@@ -109,14 +116,23 @@ def qos_to_dict(qos: QoSProfile) -> dict:
     }
 
 
-def requested_qos(offered: list[QoSProfile]) -> QoSProfile:
+def requested_qos(offered: list[QoSProfile], depth: int = DEFAULT_READER_DEPTH) -> QoSProfile:
     """A subscription QoS every publisher serves (rosbag2's adapt_request_to_offers): reliable only
-    if all offer reliable, transient local only if all offer it. History keep-all: a burst larger
-    than any keep-last depth (the executor takes one sample per wait) would silently overwrite
-    samples in the reader; keep-all holds them (and back-pressures reliable writers) instead."""
+    if all offer reliable, transient local only if all offer it.
+
+    History: keep-last ``depth`` for a topic with one publisher, keep-all for several. Keep-all
+    never overwrites a sample the executor has not taken, but under overload its history grows
+    without bound (671 MB in 60 s at 4.6x the nominal rate: docs/reliability.md, item 15).
+    Keep-last bounds the memory, and what it overwrites is still counted: one writer's
+    publication sequence numbers then have a gap. With several writers the message info does not
+    say whose number it is, so no gap could be seen: keep-all there (low-rate topics here: the
+    lockstep acknowledgements); a loss on the writer's side is a DDS message_lost event either way.
+    """
     reliable = bool(offered) and all(q.reliability == ReliabilityPolicy.RELIABLE for q in offered)
     latched = bool(offered) and all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offered)
-    return QoSProfile(history=HistoryPolicy.KEEP_ALL,
+    history = dict(history=HistoryPolicy.KEEP_LAST, depth=int(depth)) if len(offered) == 1 else \
+        dict(history=HistoryPolicy.KEEP_ALL)
+    return QoSProfile(**history,
                       reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
 
@@ -147,6 +163,8 @@ class _Recorded:
     # numbers are per writer and the message info does not say which writer sent a message).
     lost_events: int = 0
     lost_gaps: int = 0
+    # Taken after the drain's recording time at close and not recorded (drain()).
+    lost_at_close: int = 0
     single_publisher: bool = True
     last_sequence: int | None = None
 
@@ -221,6 +239,10 @@ class RecorderNode(Node):
         wait_for_clock = d("wait_for_clock", True, ParameterDescriptor(
             description="subscribe to topics other than /clock only once /clock has given a time, so that "
                         "no message gets log time 0 (latched topics still arrive whole)", read_only=True)).value
+        reader_depth = d("reader_depth", DEFAULT_READER_DEPTH, ParameterDescriptor(
+            description="history depth of the recorder's reader of a topic with one publisher (messages): "
+                        "bounds its memory under overload; what it overwrites is counted as lost",
+            read_only=True, integer_range=[IntegerRange(from_value=10, to_value=1_000_000)])).value
         if not output_dir:
             raise RecorderConfigError("output_dir is not set (-p output_dir:=DIR; DIR must not exist)")
         if compression not in COMPRESSIONS:
@@ -232,7 +254,8 @@ class RecorderNode(Node):
         return RecorderParams(output_dir=str(output_dir), topic_discovery_period_s=float(period),
                               exclude_topics=exclude, metadata=metadata_from_json(metadata_json),
                               chunk_size_bytes=int(chunk_size), compression=str(compression),
-                              flush_period_s=float(flush_period), wait_for_clock=bool(wait_for_clock))
+                              flush_period_s=float(flush_period), wait_for_clock=bool(wait_for_clock),
+                              reader_depth=int(reader_depth))
 
     # -- discovery -------------------------------------------------------------------------
 
@@ -267,7 +290,11 @@ class RecorderNode(Node):
             if existing is None:
                 self._subscribe(name, types[0], publishers)
             elif not all(_serves(q, existing.qos) for q in offered):
-                self._resubscribe(name, existing, offered)
+                self._resubscribe(name, existing, offered, "a new publisher cannot serve")
+            elif existing.single_publisher and len(publishers) > 1:
+                # Two writers at once (also a restarted node while its old writer is still listed):
+                # their sequence numbers interleave, so gaps no longer count losses: keep-all.
+                self._resubscribe(name, existing, offered, "a second publisher; keep-all instead of")
 
     def _skip(self, name: str, why: str) -> None:
         self._skipped[name] = why
@@ -285,12 +312,12 @@ class RecorderNode(Node):
         type_hash = type_description_hash(type_name) or str(ordered[0].topic_type_hash)
         self.writer.add_topic(name, type_name, definition, offered_qos_profiles_yaml([qos_to_dict(q) for q in offered]),
                               type_description_hash=type_hash)
-        qos = requested_qos(offered)
+        qos = requested_qos(offered, self.params.reader_depth)
         self._warn_if_mixed(name, offered)
         self._recorded[name] = _Recorded(type_name, qos, None, single_publisher=len(publishers) == 1)
         self._recorded[name].subscription = self._create(name, msg_class, qos)
         self.get_logger().info(f"recording {name} [{type_name}] {qos.reliability.name.lower()}, "
-                               f"{qos.durability.name.lower()}")
+                               f"{qos.durability.name.lower()}, {qos.history.name.lower()}")
 
     def _create(self, name: str, msg_class, qos: QoSProfile):
         events = SubscriptionEventCallbacks(incompatible_qos=lambda event, n=name: self._incompatible(n, event),
@@ -298,13 +325,14 @@ class RecorderNode(Node):
         return self.create_subscription(msg_class, name, lambda data, info, n=name: self._on_message(n, data, info),
                                         qos, raw=True, event_callbacks=events)
 
-    def _resubscribe(self, name: str, existing: _Recorded, offered: list[QoSProfile]) -> None:
-        qos = requested_qos(offered)
+    def _resubscribe(self, name: str, existing: _Recorded, offered: list[QoSProfile], why: str) -> None:
+        qos = requested_qos(offered, self.params.reader_depth)
         self._warn_if_mixed(name, offered)
         self.get_logger().warning(
-            f"{name}: a new publisher cannot serve {existing.qos.reliability.name.lower()}/"
-            f"{existing.qos.durability.name.lower()}; re-subscribing {qos.reliability.name.lower()}/"
-            f"{qos.durability.name.lower()} (messages in flight may be recorded twice)")
+            f"{name}: {why} {existing.qos.reliability.name.lower()}/"
+            f"{existing.qos.durability.name.lower()}/{existing.qos.history.name.lower()}; re-subscribing "
+            f"{qos.reliability.name.lower()}/{qos.durability.name.lower()}/{qos.history.name.lower()} "
+            "(messages in flight may be recorded twice)")
         old = existing.subscription
         existing.single_publisher = False  # a second writer: its sequence numbers are its own
         existing.subscription = self._create(name, message_type_class(existing.type_name), qos)
@@ -335,29 +363,60 @@ class RecorderNode(Node):
                                   f"(DDS message_lost; {entry.lost_events} on this topic so far)",
                                   throttle_duration_sec=1.0)
 
+    @staticmethod
+    def _track_sequence(entry: _Recorded, info) -> None:
+        sequence = info.get("publication_sequence_number") if isinstance(info, dict) else None
+        if not isinstance(sequence, int) or sequence <= 0:
+            return
+        last = entry.last_sequence
+        if entry.single_publisher and last is not None and sequence > last + 1:
+            entry.lost_gaps += sequence - last - 1
+        if last is None or sequence > last or entry.single_publisher:
+            # Backwards with one publisher: a new writer (a restarted node) counting from 1 again.
+            entry.last_sequence = sequence
+
     def _on_message(self, name: str, data: bytes, info=None) -> None:
         if self._closed:
             return
         entry = self._recorded.get(name)
         if entry is not None and info is not None:
-            sequence = info.get("publication_sequence_number") if isinstance(info, dict) else None
-            if isinstance(sequence, int) and sequence > 0:
-                if entry.single_publisher and entry.last_sequence is not None and sequence > entry.last_sequence + 1:
-                    entry.lost_gaps += sequence - entry.last_sequence - 1
-                if entry.last_sequence is None or sequence > entry.last_sequence:
-                    entry.last_sequence = sequence
+            self._track_sequence(entry, info)
         now_ns = self.get_clock().now().nanoseconds
         self.writer.write(name, now_ns, now_ns, data)
 
+    def take_pending(self, record: bool, batch: int = DRAIN_BATCH) -> int:
+        """Take up to ``batch`` messages of every subscription straight from DDS (no executor);
+        record them, or (``record`` False) count them as lost at close. Returns how many were taken."""
+        taken = 0
+        for name, entry in list(self._recorded.items()):
+            sub = entry.subscription
+            if sub is None:
+                continue
+            for _ in range(batch):
+                with sub.handle:
+                    pair = sub.handle.take_message(sub.msg_type, sub.raw)
+                if pair is None:
+                    break
+                taken += 1
+                if record:
+                    self._on_message(name, pair[0], pair[1])
+                else:
+                    self._track_sequence(entry, pair[1])
+                    entry.lost_at_close += 1
+        return taken
+
     def stats(self) -> dict:
-        """Per topic: recorded, lost (the larger of the DDS events' count and the sequence gaps),
-        both counts; the totals; the peak RSS. Stored in the bag at close (STATS_RECORD)."""
+        """Per topic: recorded, lost (the larger of the DDS events' count and the sequence gaps, plus
+        what was taken but not recorded at close), each count; the totals; the peak RSS. Stored in
+        the bag at close (STATS_RECORD)."""
         counts = self.writer.message_counts()
         topics = {}
         for name, entry in sorted(self._recorded.items()):
-            topics[name] = {"recorded": int(counts.get(name, 0)), "lost": max(entry.lost_events, entry.lost_gaps),
+            topics[name] = {"recorded": int(counts.get(name, 0)),
+                            "lost": max(entry.lost_events, entry.lost_gaps) + entry.lost_at_close,
                             "lost_events": entry.lost_events, "lost_sequence_gaps": entry.lost_gaps,
-                            "gaps_counted": entry.single_publisher}
+                            "lost_at_close": entry.lost_at_close, "gaps_counted": entry.single_publisher,
+                            "history": entry.qos.history.name.lower()}
         return {"recorded_total": sum(t["recorded"] for t in topics.values()),
                 "lost_total": sum(t["lost"] for t in topics.values()),
                 "max_rss_kib": max_rss_kib(), "topics": topics}
@@ -400,20 +459,29 @@ class RecorderNode(Node):
         return summary
 
 
-def drain(executor, node: RecorderNode, limit_s: float = DRAIN_LIMIT_S, stop=lambda: False) -> None:
-    """Take what DDS has received already: spin until no message was recorded for DRAIN_IDLE_S,
-    at most limit_s."""
-    start = time.monotonic()
-    idle_since = start
-    last = sum(node.writer.message_counts().values())
+def drain(node: RecorderNode, limit_s: float = DRAIN_LIMIT_S, count_limit_s: float = DRAIN_COUNT_LIMIT_S,
+          stop=lambda: False) -> None:
+    """Take what DDS has received already, straight from the readers: record it until nothing came
+    for DRAIN_IDLE_S, for at most limit_s; then take what is left without recording it, counted as
+    lost at close (``lost_at_close``), for at most count_limit_s. What is still held after that is
+    the only loss not counted: said in the log."""
+    record = True
+    start = idle_since = time.monotonic()
     while not stop():
-        executor.spin_once(timeout_sec=0.01)
         now = time.monotonic()
-        count = sum(node.writer.message_counts().values())
-        if count != last:
-            last, idle_since = count, now
-        elif now - idle_since >= DRAIN_IDLE_S or now - start >= limit_s:
+        if record and now - start >= limit_s:
+            record, start = False, now
+        elif not record and now - start >= count_limit_s:
+            if node.take_pending(False, batch=1):
+                sys.stderr.write("[recorder] messages were still arriving when the drain's time ran out: "
+                                 "those not taken are not counted\n")
             return
+        if node.take_pending(record):
+            idle_since = now
+        elif now - idle_since >= DRAIN_IDLE_S:
+            return
+        else:
+            time.sleep(0.005)
 
 
 def main(args: list[str] | None = None) -> int:
@@ -435,7 +503,7 @@ def main(args: list[str] | None = None) -> int:
     try:
         while not signals and rclpy.ok():
             executor.spin_once(timeout_sec=0.1)
-        drain(executor, node, stop=lambda: len(signals) > 1)
+        drain(node, stop=lambda: len(signals) > 1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -162,9 +162,67 @@ def test_requested_qos_is_served_by_every_publisher():
              ([latched, best_effort], ReliabilityPolicy.BEST_EFFORT, DurabilityPolicy.VOLATILE),
              ([best_effort], ReliabilityPolicy.BEST_EFFORT, DurabilityPolicy.VOLATILE)]
     for offered, reliability, durability in cases:
-        qos = requested_qos(offered)
-        # keep-all: a burst never overwrites samples the executor has not taken yet
-        assert (qos.reliability, qos.durability, qos.history) == (reliability, durability, HistoryPolicy.KEEP_ALL)
+        qos = requested_qos(offered, depth=37)
+        assert (qos.reliability, qos.durability) == (reliability, durability)
+        # One writer: keep-last (bounded memory; an overwritten sample is a gap in its sequence
+        # numbers, counted). Several: keep-all, since their numbers cannot be told apart.
+        if len(offered) == 1:
+            assert (qos.history, qos.depth) == (HistoryPolicy.KEEP_LAST, 37)
+        else:
+            assert qos.history == HistoryPolicy.KEEP_ALL
+
+
+def test_overwritten_and_undrained_messages_are_counted_lost(context, tmp_path):
+    """Issue 8 item 15 in small: a keep-last reader of depth 20 flooded with 300 messages keeps the
+    newest 20 and counts the other 280 (sequence gaps); at close, what is still held after the
+    drain's recording time is counted as lost at close; the totals reach the bag."""
+    from rclpy.duration import Duration
+
+    from glider_mission.recorder_node import drain
+
+    bag = tmp_path / "bag"
+    pub = rclpy.create_node("bag_test_flood", context=context)
+    clock_pub = pub.create_publisher(Clock, "/clock", RELIABLE_QOS)
+    flood = pub.create_publisher(GliderState, "/glider_1/state", QoSProfile(
+        history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+    recorder = RecorderNode(context=context, parameter_overrides=[
+        Parameter("output_dir", value=str(bag)), Parameter("topic_discovery_period_s", value=0.1),
+        Parameter("reader_depth", value=20)])
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(pub)
+    executor.add_node(recorder)
+    counts = recorder.writer.message_counts
+    try:
+        spin_until(executor, lambda: recorder.get_clock().now().nanoseconds == T0_NS, "the clock",
+                   step=lambda: clock_pub.publish(clock_msg(T0_NS)))
+        spin_until(executor, lambda: "/glider_1/state" in recorder.recorded_topics()
+                   and flood.get_subscription_count() >= 1, "the recorder to subscribe")
+        assert recorder.subscription_qos("/glider_1/state").history == HistoryPolicy.KEEP_LAST
+        flood.publish(GliderState(glider_id=1, step_index=0))
+        spin_until(executor, lambda: counts().get("/glider_1/state") == 1, "the first message")
+        # Nobody spins while 300 arrive: the reader keeps the newest 20.
+        for k in range(1, 301):
+            flood.publish(GliderState(glider_id=1, step_index=k))
+        assert flood.wait_for_all_acked(Duration(seconds=10))
+        drain(recorder, limit_s=10.0)
+        assert counts()["/glider_1/state"] == 21
+        stats = recorder.stats()["topics"]["/glider_1/state"]
+        assert (stats["lost_sequence_gaps"], stats["lost"], stats["lost_at_close"]) == (280, 280, 0)
+        # A backlog at close with no time left to record it: taken and counted, not dropped unseen.
+        for k in range(301, 316):
+            flood.publish(GliderState(glider_id=1, step_index=k))
+        assert flood.wait_for_all_acked(Duration(seconds=10))
+        drain(recorder, limit_s=0.0, count_limit_s=10.0)
+        summary = recorder.close_bag()
+    finally:
+        executor.shutdown()
+        recorder.destroy_node()
+        pub.destroy_node()
+    assert summary.topic_message_counts["/glider_1/state"] == 21
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    stored = json.loads(meta["custom_data"]["recorder_stats"])["topics"]["/glider_1/state"]
+    assert (stored["recorded"], stored["lost"], stored["lost_at_close"]) == (21, 295, 15)
+    assert stored["recorded"] + stored["lost"] == 316
 
 
 def test_a_best_effort_publisher_joining_a_reliable_topic_is_recorded(context, tmp_path):
