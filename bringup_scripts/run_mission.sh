@@ -11,6 +11,7 @@ Usage: bringup_scripts/run_mission.sh [SCENARIO] [--controller dmpc|mpc|adrc] [-
                                       [--steps N] [--out DIR] [--deadline-s S]
                                       [--startup-timeout-s S] [--gliders-per-process K]
                                       [--compare-inprocess] [--json] [--skip-preflight]
+                                      [--liveliness-lease-s S] [--lossy-link]
 
   1. runs bringup_scripts/setup.sh (quick when up to date),
   2. runs the preflight check (every glider_msgs type crosses DDS intact between two
@@ -24,6 +25,10 @@ SCENARIO is a scenario file or a shipped name (default: default). The run direct
 logs/<node>.log and the simulator's trajectory log simulator_log.npz.
 --compare-inprocess also flies the mission in-process and prints the largest
 difference of the true trajectories.
+--liveliness-lease-s S (0.5..600, default 2): how soon a dead node is noticed, and how
+long a stalled one is waited for. --lossy-link: DDS tuned for a link that loses packets
+(Fast DDS profile bringup_scripts/dds/lossy_link.xml, 50 ms heartbeats, unless
+FASTRTPS_DEFAULT_PROFILES_FILE is set; lease 10 s unless given); docs/ros.md.
 
 Exit status: 0 mission flown; 1 setup, preflight or a node failed; 2 bad argument or
 bad scenario file.

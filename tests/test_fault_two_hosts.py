@@ -17,6 +17,7 @@ import pathlib
 import shutil
 import signal
 import subprocess
+import sys
 import time
 
 import numpy as np
@@ -57,6 +58,15 @@ class TwoHosts:
                 _ip("-n", ns, "addr", "add", f"{addr}/24", "dev", dev)
                 _ip("-n", ns, "link", "set", dev, "up")
                 _ip("-n", ns, "link", "set", "lo", "up")
+            # A participant created before its interface is up never uses it (Fast DDS reads the
+            # interfaces once): wait for the carrier on both ends (measured: a probe started at
+            # once never matched, one started after the link was up always did).
+            end = time.monotonic() + 20
+            while not all("state UP" in _ip("-n", ns, "link", "show", "dev", dev).stdout
+                          for ns, dev in ((self.ns_a, self.dev_a), (self.ns_b, self.dev_b))):
+                if time.monotonic() > end:
+                    raise RuntimeError(f"the veth pair {self.dev_a}/{self.dev_b} did not come up in 20 s")
+                time.sleep(0.05)
         except BaseException:
             self.remove()
             raise
@@ -302,53 +312,143 @@ def _long_partition(own_domain_env, tmp_path, controller_command=None, down_s: f
     return summary
 
 
+def _drop_udp(hosts: TwoHosts, loss_percent: int) -> None:
+    """Drop every UDP datagram leaving either namespace over the veth pair with probability
+    loss_percent % (nftables numgen random, inside the test's namespaces only)."""
+    for ns, dev in ((hosts.ns_a, hosts.dev_a), (hosts.ns_b, hosts.dev_b)):
+        hosts.nft(ns, "add", "table", "inet", "gliderloss")
+        hosts.nft(ns, "add", "chain", "inet", "gliderloss", "out",
+                  "{ type filter hook output priority 0; policy accept; }")
+        hosts.nft(ns, "add", "rule", "inet", "gliderloss", "out", "oifname", dev, "meta", "l4proto", "udp",
+                  "numgen", "random", "mod", "100", "<", str(loss_percent), "counter", "drop")
+        hosts.nft(ns, "add", "rule", "inet", "gliderloss", "out", "oifname", dev, "meta", "l4proto", "udp",
+                  "counter", "accept")
+
+
+def _drop_counters(hosts: TwoHosts) -> tuple[int, int]:
+    """(dropped, total) datagrams counted by the rules of _drop_udp, both namespaces."""
+    dropped = passed = 0
+    for ns in (hosts.ns_a, hosts.ns_b):
+        listing = hosts.nft(ns, "list", "table", "inet", "gliderloss").stdout
+        packets = [int(line.split("counter packets")[1].split()[0]) for line in listing.splitlines()
+                   if "counter packets" in line]
+        dropped, passed = dropped + packets[0], passed + packets[1]
+    return dropped, dropped + passed
+
+
+def _probe_loss(hosts: TwoHosts, env: dict[str, str], count: int = 1000) -> dict:
+    """The injected loss as a best-effort DDS stream sees it, namespace a to b (tests/support/loss_probe.py)."""
+    probe = [sys.executable, "-P", str(REPO / "tests" / "support" / "loss_probe.py")]
+    receiver = subprocess.Popen(hosts.exec_prefix(hosts.ns_b) + probe + ["receive", "--count", str(count)],
+                                env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        sender = subprocess.run(hosts.exec_prefix(hosts.ns_a) + probe + ["send", "--count", str(count)],
+                                env=env, capture_output=True, text=True, timeout=300)
+        out, err = receiver.communicate(timeout=300)
+        assert sender.returncode == 0, f"sender: {sender.stderr[-2000:]}\nreceiver: {err[-2000:]}"
+    finally:
+        if receiver.poll() is None:
+            receiver.kill()
+            receiver.wait(timeout=10)
+    assert receiver.returncode == 0, err
+    result = json.loads(out.strip().splitlines()[-1])
+    result["loss_percent"] = 100.0 * (1 - result["distinct"] / count)
+    return result
+
+
+def lossy_link_env(env: dict[str, str]) -> dict[str, str]:
+    """What run_mission.sh --lossy-link sets, for nodes started by hand (docs/ros.md, "Lossy links")."""
+    from glider_mission.mission_launcher import LOSSY_LINK_LEASE_S, LOSSY_LINK_PROFILE, PROFILES_ENV
+
+    return dict(env, **{PROFILES_ENV: str(REPO / LOSSY_LINK_PROFILE), "GLIDER_LIVELINESS_LEASE_S": str(LOSSY_LINK_LEASE_S)})
+
+
+def _step_indexes(bag: pathlib.Path, topics: list[str]) -> dict[str, list[int]]:
+    from glider_mission.bag.reader import iter_messages
+
+    found: dict[str, list[int]] = {t: [] for t in topics}
+    for m in iter_messages(bag, topics=topics, decode=True):
+        found[m.topic].append(int(m.decoded.step_index))
+    return found
+
+
 @pytest.mark.skipif(shutil.which("nft") is None, reason="needs nftables (apt-get install nftables)")
 @pytest.mark.parametrize("loss_percent", [10, 30, 50])
 def test_random_packet_loss_between_the_hosts(own_domain_env, tmp_path, loss_percent):
-    """Every UDP datagram leaving either namespace over the veth pair is dropped with probability
-    ``loss_percent`` % (nftables ``numgen random``, inside the test's namespaces only). DDS's
-    reliable streams retransmit: the lockstep slows down but the trajectories stay the engine's
-    as long as no liveliness lease runs out."""
+    """Every UDP datagram between the namespaces is dropped with probability loss_percent %; the
+    nodes run as run_mission.sh --lossy-link runs them (Fast DDS profile with 50 ms heartbeats, a
+    10 s liveliness lease). First a best-effort probe confirms the injected loss; then a 100-step
+    mission: no lockstep step lost or duplicated (every fix, inbox and state of every glider
+    recorded exactly once per step), what reached the comms channel and the recorder from the
+    other host measured, trajectories and formation error against the in-process engine."""
     from glider_mission.engine import run_mission
+    from glider_mission.metrics import formation_error_m
+    from glider_mission.series import series_from_arrays, series_from_simulator_log
 
-    # Measured: 10 % loss already costs about 2.5 s a step (Fast DDS's retransmission after a
-    # lost datagram waits for the next heartbeat) and flaps the 2 s liveliness leases; 30 steps
-    # with a 5 s deadline keep the test bounded (at most about 3 min at 50 %).
-    steps = 30
+    steps, gliders = 100, 3
     scenario, out = _scenario(tmp_path)
-    env = _two_host_env(own_domain_env)
+    env = lossy_link_env(_two_host_env(own_domain_env))
     with TwoHosts(f"g2l{os.getpid() % 10000}", _domain_octet(own_domain_env)) as hosts:
-        for ns, dev in ((hosts.ns_a, hosts.dev_a), (hosts.ns_b, hosts.dev_b)):
-            hosts.nft(ns, "add", "table", "inet", "gliderloss")
-            hosts.nft(ns, "add", "chain", "inet", "gliderloss", "out",
-                      "{ type filter hook output priority 0; policy accept; }")
-            hosts.nft(ns, "add", "rule", "inet", "gliderloss", "out", "oifname", dev, "meta", "l4proto", "udp",
-                      "numgen", "random", "mod", "100", "<", str(loss_percent), "counter", "drop")
-            hosts.nft(ns, "add", "rule", "inet", "gliderloss", "out", "oifname", dev, "meta", "l4proto", "udp",
-                      "counter", "accept")
+        _drop_udp(hosts, loss_percent)
+        probe = _probe_loss(hosts, env)
+        probe_counts = _drop_counters(hosts)
         t0 = time.monotonic()
-        with _mission_on_two_hosts(hosts, scenario, out, env, steps, deadline_s=5.0) as procs:
-            wait_for(lambda: procs["simulator"].poll() is not None, 400, "the simulator to finish")
+        with _mission_on_two_hosts(hosts, scenario, out, env, steps, deadline_s=20.0) as procs:
+            wait_for(lambda: procs["simulator"].poll() is not None, 900, "the simulator to finish")
         wall = time.monotonic() - t0
-        counters = {}
-        for ns in (hosts.ns_a, hosts.ns_b):
-            listing = hosts.nft(ns, "list", "table", "inet", "gliderloss").stdout
-            packets = [int(w) for line in listing.splitlines() if "counter packets" in line
-                       for w in [line.split("counter packets")[1].split()[0]]]
-            counters[ns] = packets  # [dropped, passed]
+        dropped, total = (a - b for a, b in zip(_drop_counters(hosts), probe_counts))
         assert procs["simulator"].returncode == 0, (out / "logs" / "simulator.log").read_text()
     log = _load_log(out)
     ref = run_mission(scenario, steps=steps)
     diff = max(float(np.max(np.abs(ref.arrays[c] - log[c]))) for c in STATE_COLUMNS)
-    dropped = sum(c[0] for c in counters.values())
-    total = dropped + sum(c[1] for c in counters.values())
     events = log["sim/liveliness_events"].tolist()
-    print(f"\n{loss_percent} % loss: {dropped} of {total} datagrams dropped ({100 * dropped / max(1, total):.1f} %); "
-          f"wall {wall:.1f} s for {steps} steps; liveliness events {events}; deadline misses "
-          f"{int(log['sim/deadline_missed'].sum())}; dormant {int(log['control/dormant_substituted'].sum())}; "
-          f"largest difference from the engine {diff:.3g}")
+    dormant = int(log["control/dormant_substituted"].sum())
+    misses = int(log["sim/deadline_missed"].sum())
+    per_step = [f"/glider_{g}/{t}" for g in range(1, gliders + 1) for t in ("navigation_fix", "inbox")]
+    from_b = [f"/glider_{g}/{t}" for g in range(1, gliders + 1) for t in ("predicted_trajectory", "control_command")]
+    indexes = _step_indexes(out / "bag", per_step + from_b)
+    err = formation_error_m(series_from_simulator_log(log, scenario))
+    ref_err = formation_error_m(series_from_arrays(ref.arrays, scenario))
+    from glider_mission.bag.reader import bag_info
+
+    stats = json.loads(bag_info(out / "bag").custom_data["recorder_stats"])
+    figures = {
+        "loss_percent": loss_percent, "probe_best_effort_loss_percent": round(probe["loss_percent"], 1),
+        "probe_duplicates": probe["duplicates"],
+        "mission_datagrams_dropped_percent": round(100 * dropped / max(1, total), 1), "datagrams": total,
+        "wall_s": round(wall, 1), "s_per_step": round(wall / steps, 2), "liveliness_events": events,
+        "deadline_misses": misses, "dormant_substitutions": dormant,
+        "trajectories_recorded_per_glider": [len(set(indexes[f"/glider_{g}/predicted_trajectory"]))
+                                             for g in range(1, gliders + 1)],
+        "commands_recorded_per_glider": [len(set(indexes[f"/glider_{g}/control_command"]))
+                                         for g in range(1, gliders + 1)],
+        "recorder_lost_total": stats["lost_total"],
+        "fixes_resent": sum(len(indexes[t]) - steps for t in per_step if t.endswith("/navigation_fix")),
+        "max_formation_error_m": round(float(err.max()), 2), "reference_max_formation_error_m": round(float(ref_err.max()), 2),
+        "final_formation_error_m": [round(float(v), 2) for v in err[-1]],
+        "largest_difference_from_engine": float(f"{diff:.3g}")}
+    print(f"\npacket loss figures: {json.dumps(figures)}")
+    assert abs(probe["loss_percent"] - loss_percent) < 7, probe
     assert abs(100 * dropped / total - loss_percent) < 5
-    if not events and not log["sim/deadline_missed"].any():
-        assert diff <= 1e-9  # nothing substituted: every message arrived, late
-    else:
-        assert log["control/dormant_substituted"].any()  # a lost lease is recorded as dormant steps
+    # No lockstep step lost or duplicated: the simulator logged each step once; every glider's
+    # inbox (the comms channel routes a step once) holds each step exactly once, in order; its
+    # fixes hold each step, in order, some more than once: the simulator re-sends an unanswered
+    # step's messages after RESEND_INTERVAL_S, doubling (receivers key on the step index); a step took
+    # longer than that on the lossy link. Counted, not hidden.
+    assert log["sim/deadline_missed"].shape[0] == steps
+    for topic in per_step:
+        if topic.endswith("/inbox"):
+            assert indexes[topic] == list(range(steps)), (topic, indexes[topic][:10])
+        else:
+            assert sorted(set(indexes[topic])) == list(range(steps)), topic
+            assert indexes[topic] == sorted(indexes[topic]), f"{topic}: a step re-opened after a later one"
+    for topic in from_b:
+        assert len(indexes[topic]) == len(set(indexes[topic])), f"{topic}: a step recorded twice"
+    if dormant == 0:
+        # Every command applied (a deadline missed only for the comms channel's acknowledgement
+        # substitutes nothing): the run is the engine's.
+        assert diff <= 1e-9
+    if not misses:
+        assert figures["trajectories_recorded_per_glider"] == [steps] * gliders
+    if events:
+        assert dormant > 0  # a lost lease is recorded as dormant steps

@@ -149,6 +149,23 @@ def _check_bag_with_independent_readers(bag, counts):
     assert np.isfinite(len(dropped_zone)) and dropped_zone
 
 
+def test_lossy_link_mode_loads_the_profile_and_still_matches_the_engine(own_domain_env, tmp_path):
+    # --lossy-link (docs/ros.md, "Lossy links"): every node gets the shipped Fast DDS profile and a
+    # 10 s lease; on a loss-free link the run is unchanged. Fast DDS only logs a profile it cannot
+    # parse, so the nodes' logs are searched for its XML parser's complaints.
+    out = tmp_path / "run"
+    result = run(["bash", str(SCRIPTS / "run_mission.sh"), "--gliders", "3", "--steps", "20", "--out", str(out),
+                  "--skip-preflight", "--lossy-link", "--compare-inprocess", "--json", "--no-bag"],
+                 env=own_domain_env, timeout_s=300)
+    assert result.returncode == 0, result.stdout + result.stderr
+    summary = json.loads(result.stdout.strip().splitlines()[-1])
+    assert summary["liveliness_lease_s"] == "10.0"
+    assert summary["dds_profiles_file"] == str(REPO / "bringup_scripts" / "dds" / "lossy_link.xml")
+    assert summary["max_abs_difference_vs_inprocess"] <= 1e-9
+    logs = "".join(p.read_text(errors="replace") for p in (out / "logs").glob("*.log"))
+    assert "XMLPARSER" not in logs and "XMLPROFILEPARSER" not in logs, logs[-2000:]
+
+
 def test_run_mission_bad_arguments_exit_2(ros_env, tmp_path):
     for args, needle in ((["--controller", "pid"], "--controller"), (["--steps", "0"], "--steps"),
                          ([str(tmp_path / "missing.yaml")], "missing.yaml"),
@@ -160,8 +177,12 @@ def test_run_mission_bad_arguments_exit_2(ros_env, tmp_path):
         assert needle in result.stderr
         assert not (tmp_path / "out").exists()
     # The variables the nodes read: refused once by the launcher, naming them, before anything is written.
+    broken_xml = tmp_path / "broken.xml"
+    broken_xml.write_text("<profiles><data_writer></profiles>")
     for name, value in (("GLIDER_LIVELINESS_LEASE_S", "two"), ("GLIDER_LIVELINESS_LEASE_S", "1e9"),
-                        ("GLIDER_FAULT_STOP_AT", "2"), ("GLIDER_FAULT_STOP_AT", "0:5")):
+                        ("GLIDER_FAULT_STOP_AT", "2"), ("GLIDER_FAULT_STOP_AT", "0:5"),
+                        ("FASTRTPS_DEFAULT_PROFILES_FILE", str(tmp_path / "no_such_profiles.xml")),
+                        ("FASTRTPS_DEFAULT_PROFILES_FILE", str(broken_xml))):
         result = run(["bash", str(SCRIPTS / "run_mission.sh"), "--out", str(tmp_path / "out")],
                      env=dict(ros_env, **{name: value}), timeout_s=120)
         assert result.returncode == 2, result.stdout + result.stderr

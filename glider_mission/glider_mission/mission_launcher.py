@@ -31,6 +31,35 @@ STATE_COLUMNS = ("state/x_m", "state/y_m", "state/heading_rad", "state/speed_mps
                  "state/energy_j")
 
 
+#: run_mission.sh --lossy-link: the liveliness lease (s) and the Fast DDS profile (repository path).
+LOSSY_LINK_LEASE_S = 10.0
+LOSSY_LINK_PROFILE = os.path.join("bringup_scripts", "dds", "lossy_link.xml")
+PROFILES_ENV = "FASTRTPS_DEFAULT_PROFILES_FILE"
+
+
+def _dds_profile_error(args) -> str | None:
+    """Put --lossy-link into the environment the nodes inherit; a profiles file that is not
+    there is refused (Fast DDS would only log an error per node and run with its defaults)."""
+    if args.lossy_link:
+        if args.liveliness_lease_s is None and not os.environ.get("GLIDER_LIVELINESS_LEASE_S", "").strip():
+            args.liveliness_lease_s = LOSSY_LINK_LEASE_S
+        if not os.environ.get(PROFILES_ENV):
+            repo = os.environ.get("GLIDER_DMPC_REPO", "")
+            os.environ[PROFILES_ENV] = os.path.join(repo, LOSSY_LINK_PROFILE)
+    path = os.environ.get(PROFILES_ENV)
+    if path and not os.path.isfile(path):
+        return f"{PROFILES_ENV}={path!r}: no such file (allowed: a Fast DDS XML profiles file)"
+    if path:
+        import xml.etree.ElementTree as ElementTree
+
+        try:
+            ElementTree.parse(path)
+        except (ElementTree.ParseError, OSError) as err:
+            # Only well-formedness: Fast DDS checks the rest, and logs "XMLPARSER Error" per node.
+            return f"{PROFILES_ENV}={path!r}: not well-formed XML ({err}; allowed: a Fast DDS XML profiles file)"
+    return None
+
+
 def _lease(name: str):
     def parse(text: str) -> float:
         try:
@@ -77,6 +106,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--liveliness-lease-s", type=_lease("--liveliness-lease-s"), default=None, metavar="S",
                    help="liveliness lease of every node (s, 0.5..600; default 2, or GLIDER_LIVELINESS_LEASE_S): "
                         "how soon a dead node is noticed, and how long a stalled one is waited for")
+    p.add_argument("--lossy-link", action="store_true",
+                   help="tune DDS for a link that loses packets: the Fast DDS profile bringup_scripts/dds/"
+                        "lossy_link.xml (50 ms heartbeats; unless FASTRTPS_DEFAULT_PROFILES_FILE is set) and a "
+                        f"{LOSSY_LINK_LEASE_S:g} s liveliness lease (unless given)")
     p.add_argument("--gliders-per-process", type=int_at_least("--gliders-per-process", 1), default=1,
                    help="controller nodes hosted by one process (default 1)")
     p.add_argument("--compare-inprocess", action="store_true",
@@ -85,6 +118,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="one JSON object on the last line of stdout")
     p.add_argument("--check-only", action="store_true", help=argparse.SUPPRESS)
     return p
+
+
+def _dds_settings() -> dict[str, str]:
+    """The DDS settings every node of the run inherits (recorded with the run: they change timing)."""
+    from ocean_env.ros.qos import lease_from_environment
+
+    return {"liveliness_lease_s": repr(lease_from_environment()),
+            "dds_profiles_file": os.environ.get(PROFILES_ENV, "")}
 
 
 def _recorder_params(scenario, bag_dir: pathlib.Path) -> str:
@@ -97,7 +138,7 @@ def _recorder_params(scenario, bag_dir: pathlib.Path) -> str:
 
     meta = {"scenario_name": scenario.name, "seed": str(scenario.seed), "controller": scenario.controller.type,
             "git_revision": git_revision(), "package_versions": json.dumps(package_versions(), sort_keys=True),
-            "scenario_yaml": dump_scenario(scenario)}
+            "scenario_yaml": dump_scenario(scenario), **_dds_settings()}
     return yaml.safe_dump({"/**": {"ros__parameters": {"output_dir": str(bag_dir), "use_sim_time": True,
                                                         "metadata_json": json.dumps(meta, sort_keys=True),
                                                         # Subscribe at once: the simulator waits for it.
@@ -206,6 +247,10 @@ def main(argv: list[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exc:
         return int(exc.code or 0)
+    profile_error = _dds_profile_error(args)
+    if profile_error:
+        sys.stderr.write(f"run_mission.sh: {profile_error}\n")
+        return 2
     if args.liveliness_lease_s is not None:
         # Every node of the run reads it (ocean_env.ros.qos): they must all offer and ask the same.
         os.environ["GLIDER_LIVELINESS_LEASE_S"] = repr(args.liveliness_lease_s)
@@ -367,7 +412,7 @@ def main(argv: list[str] | None = None) -> int:
                "real_time_factor": progress.get("real_time_factor"),
                "deadline_misses": int(sim_log["sim/deadline_missed"].sum()),
                "dormant_substitutions": substituted, "shm_files_removed": len(shm_removed),
-               "indicators": ind_json}
+               **_dds_settings(), "indicators": ind_json}
     print(f"[run_mission] mission flown in {wall:.1f} s wall (lockstep {progress.get('wall_s', float('nan')):.1f} s, "
           f"real-time factor {progress.get('real_time_factor') or float('nan'):.0f}); deadline misses "
           f"{summary['deadline_misses']}; dormant substitutions {substituted}; log {log_path}")

@@ -39,6 +39,10 @@ from ocean_env.scenario import ScenarioError, load_scenario
 from ocean_env.silent_zones import in_any_zone
 
 RESEND_INTERVAL_S = 1.0  # wall-clock time after which an unanswered step's messages are sent again
+# ... doubling after each resend of the same step, up to this: on a lossy link a step often takes
+# longer than 1 s, and resending every second only added traffic (258 extra fixes in 100 steps at
+# 50 % loss, docs/reliability.md item 9).
+RESEND_MAX_INTERVAL_S = 8.0
 
 
 @dataclass(frozen=True)
@@ -140,6 +144,7 @@ class SimulatorNode(LockstepNode):
         self._t0 = self._wall.now()
         self._step_started = None
         self._last_publish = None
+        self._resend_interval_s = RESEND_INTERVAL_S
         self._t_step0 = None
         self._announcements: list[tuple[int, int, int]] = []
         self.initial_leader = int(scenario.formation.leader_index)
@@ -197,12 +202,13 @@ class SimulatorNode(LockstepNode):
                 self.done = True
             return
         if self._step_started is not None and self._last_publish is not None and \
-                (now - self._last_publish).nanoseconds * 1e-9 > RESEND_INTERVAL_S:
+                (now - self._last_publish).nanoseconds * 1e-9 > self._resend_interval_s:
             # Discovery is not symmetric: a reader may match a little after the writer saw it,
             # and a volatile message sent in between is lost to it. Re-sending the step's
             # messages is harmless (every receiver keys on the step index and ignores what it
             # has already used) and closes that gap.
             self._publish_step(resend=True)
+            self._resend_interval_s = min(2.0 * self._resend_interval_s, RESEND_MAX_INTERVAL_S)
         if self._step_started is not None and \
                 (now - self._step_started).nanoseconds * 1e-9 > self.params.command_deadline_s:
             missing = self.sim.missing()
@@ -266,6 +272,7 @@ class SimulatorNode(LockstepNode):
         self._last_publish = self._wall.now()
         if not resend:
             self._step_started = self._last_publish
+            self._resend_interval_s = RESEND_INTERVAL_S
 
     def _on_command(self, msg: ControlCommand) -> None:
         if not self._started or self.done:
