@@ -36,33 +36,7 @@ from glider_msgs.msg import (ControlCommand, GliderReport, InboxBatch, LockstepS
 from ocean_env.ros import qos, topics
 from ocean_env.ros.lifecycle import LockstepNode, run_nodes
 from ocean_env.ros.params import check_unknown_parameters
-
-#: Fault injection for the reliability tests (docs/reliability.md, item 5): "GLIDER_ID:STEP" makes
-#: that glider's controller stop itself with SIGSTOP when it takes the fix of STEP, before it
-#: answers. A real SIGSTOP (the kernel freezes the process; a SIGCONT from outside resumes it);
-#: the variable only pins the instant to a step, so that a stall is the same in two runs.
-FAULT_STOP_ENV = "GLIDER_FAULT_STOP_AT"
-
-
-def fault_stop_step(glider_id: int, environ=os.environ) -> int | None:
-    """The step at which this glider's controller stops itself (``FAULT_STOP_ENV``), or None.
-
-    Raises
-    ------
-    ValueError
-        The variable is set but not "GLIDER_ID:STEP" with integers >= 1 and >= 0.
-    """
-    text = environ.get(FAULT_STOP_ENV, "").strip()
-    if not text:
-        return None
-    try:
-        gid, step = (int(part) for part in text.split(":"))
-    except ValueError:
-        gid = step = -1
-    if gid < 1 or step < 0:
-        raise ValueError(f"{FAULT_STOP_ENV}={text!r}: allowed GLIDER_ID:STEP (integers, id >= 1, step >= 0)")
-    return step if gid == glider_id else None
-
+from ocean_env.run_environment import FAULT_STOP_ENV, fault_stop_step
 
 CONTROLLER_CODES = {"enhanced_dmpc": ControlCommand.CONTROLLER_ENHANCED_DMPC,
                     "conventional_mpc": ControlCommand.CONTROLLER_CONVENTIONAL_MPC,

@@ -63,7 +63,7 @@ def _dds_profile_error(args) -> str | None:
 def _lease(name: str):
     def parse(text: str) -> float:
         try:
-            from ocean_env.ros.qos import LEASE_ENV, lease_from_environment
+            from ocean_env.run_environment import LEASE_ENV, lease_from_environment
 
             return lease_from_environment({LEASE_ENV: text})
         except ValueError as err:
@@ -122,7 +122,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _dds_settings() -> dict[str, str]:
     """The DDS settings every node of the run inherits (recorded with the run: they change timing)."""
-    from ocean_env.ros.qos import lease_from_environment
+    from ocean_env.run_environment import lease_from_environment
 
     return {"liveliness_lease_s": repr(lease_from_environment()),
             "dds_profiles_file": os.environ.get(PROFILES_ENV, "")}
@@ -252,12 +252,11 @@ def main(argv: list[str] | None = None) -> int:
         sys.stderr.write(f"run_mission.sh: {profile_error}\n")
         return 2
     if args.liveliness_lease_s is not None:
-        # Every node of the run reads it (ocean_env.ros.qos): they must all offer and ask the same.
+        # Every node of the run reads it (ocean_env.run_environment): they must all offer and ask the same.
         os.environ["GLIDER_LIVELINESS_LEASE_S"] = repr(args.liveliness_lease_s)
     try:
         # Importing the profiles reads the lease variable (and refuses a bad one).
-        from glider_dmpc.controller_node import fault_stop_step
-        from ocean_env.ros.qos import lease_from_environment
+        from ocean_env.run_environment import fault_stop_step, lease_from_environment
 
         lease_from_environment()
         fault_stop_step(1)

@@ -19,39 +19,10 @@
 
 from __future__ import annotations
 
-import math
-import os
-
 from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 
-#: Environment variable that sets LIVELINESS_LEASE_S for every node of a run
-#: (run_mission.sh --liveliness-lease-s sets it; every node of one graph must agree, since a
-#: reader asking for a shorter lease than a writer offers does not match it).
-LEASE_ENV = "GLIDER_LIVELINESS_LEASE_S"
-LEASE_RANGE_S = (0.5, 600.0)
-
-
-def lease_from_environment(environ=os.environ) -> float:
-    """The liveliness lease (s): ``GLIDER_LIVELINESS_LEASE_S`` if set, else 2.0.
-
-    Raises
-    ------
-    ValueError
-        The variable is not a number within LEASE_RANGE_S.
-    """
-    text = environ.get(LEASE_ENV, "").strip()
-    if not text:
-        return 2.0
-    try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
-    low, high = LEASE_RANGE_S
-    if not low <= value <= high:
-        raise ValueError(f"{LEASE_ENV}={text!r}: allowed a number of seconds in [{low:g}, {high:g}]")
-    return value
-
+from ocean_env.run_environment import LEASE_ENV, LEASE_RANGE_S, lease_from_environment  # noqa: F401 (re-exported)
 
 # A controller that dies (even by SIGKILL, which no shutdown code sees) is declared not
 # alive by DDS when its writers' lease runs out: this bounds the detection time. Fast DDS's
