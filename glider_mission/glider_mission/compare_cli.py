@@ -37,9 +37,10 @@ EPILOG = """\
 Stages (RESULTS_DIR = --out; layout in docs/evaluation.md):
   1. tuning      conventional MPC (36 points) and ADRC (81 points, 27 invalid) on the paper's
                  grids, on --tuning-seeds seeds (from 100001) of each --tuning-presets preset;
-                 objective: mean lateral_distance_std_m (the paper's), by default guarded: a
-                 point whose run did not reconfigure or exceeded --tuning-deflection-limit-m
-                 is not a candidate (--tuning-objective paper: the literal one). --tune-dmpc
+                 objective: mean lateral_distance_std_m (the paper's), by default guarded:
+                 points ranked first by how many tuning runs reconfigured within
+                 --tuning-deflection-limit-m (none: not a candidate), then by the objective
+                 (--tuning-objective paper: the literal one). --tune-dmpc
                  tunes the DMPC too. Writes tuned.yaml.
   2. sensitivity the DMPC on Figure 5's grid (w_e x Psi_th, 6 x 6) on the first tuning seed of
                  each --sensitivity-presets preset.
@@ -115,8 +116,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--tuning-presets", type=_preset_list("--tuning-presets"), default=None, metavar="LIST",
                    help="presets of the tuning runs (default moderate,strong; --quick: --presets)")
     p.add_argument("--tuning-objective", choices=("guarded", "paper"), default="guarded",
-                   help="guarded (default): the paper's lateral std among points whose every tuning run "
-                        "reconfigured within the deflection limit; paper: the literal objective")
+                   help="guarded (default): points ranked by how many tuning runs reconfigured within the "
+                        "deflection limit, then by the paper's lateral std; paper: the literal objective")
     p.add_argument("--tuning-deflection-limit-m", type=_positive_metres("--tuning-deflection-limit-m"),
                    default=None, metavar="M",
                    help="the guarded objective's limit on max_relative_deflection_m (default: twice the largest "

@@ -245,9 +245,12 @@ class TuningObjective:
     ----------
     name : str
         'paper': the mean ``lateral_distance_std_m`` (m) of the runs, every run 'ok' with it
-        defined. 'guarded': the same value, but a point is a candidate only when, in every
-        run, the formation also reconfigured and ``max_relative_deflection_m`` stayed at or
-        below ``deflection_limit_m``.
+        defined. 'guarded': the same value, but a point is a candidate only when in at least
+        one run the formation reconfigured with ``max_relative_deflection_m`` at or below
+        ``deflection_limit_m`` (a run "within the limit"), and candidates are ranked first by
+        how many of their runs are within the limit (more first), then by the value. (Asking
+        it of every run chose nothing when one tuning current defeats every grid point: no
+        MPC point reconfigured on strong seed 100001; docs/reproduction.md.)
     deflection_limit_m : float or None
         The guarded objective's deflection limit (m), > 0; None for 'paper'.
     """
@@ -270,8 +273,8 @@ class TuningObjective:
         base = "mean lateral_distance_std_m over the tuning runs (m); inf when a run is not ok"
         if self.name == "paper":
             return base
-        return (f"{base}, did not reconfigure or exceeded max_relative_deflection_m "
-                f"{self.deflection_limit_m:g} m")
+        return (f"{base}; a candidate has at least one run that reconfigured with max_relative_deflection_m "
+                f"<= {self.deflection_limit_m:g} m; candidates ranked by such runs (most first), then by the mean")
 
     def exclusion(self, rows: Sequence[Mapping]) -> str | None:
         """Why a point with these runs is not a candidate ('no run', 'not ok', 'undefined',
@@ -284,15 +287,26 @@ class TuningObjective:
                 return "not ok"
             if value is None:
                 return "undefined"
-        if self.name == "guarded":
-            for row in rows:
-                if not _truth(row.get("reconfigured")):
-                    return "not reconfigured"
-            for row in rows:
-                deflection = _number(row.get("max_relative_deflection_m"))
-                if deflection is None or deflection > float(self.deflection_limit_m):
-                    return "deflection"
+        if self.name == "guarded" and self.runs_within_limit(rows) == 0:
+            return "deflection" if any(_truth(r.get("reconfigured")) for r in rows) else "not reconfigured"
         return None
+
+    def within_limit(self, row: Mapping) -> bool:
+        """Whether a run reconfigured with its deflection at or below the limit (guarded only)."""
+        deflection = _number(row.get("max_relative_deflection_m"))
+        return (_truth(row.get("reconfigured")) and deflection is not None
+                and self.deflection_limit_m is not None and deflection <= float(self.deflection_limit_m))
+
+    def runs_within_limit(self, rows: Sequence[Mapping]) -> int:
+        return sum(1 for r in rows if self.within_limit(r))
+
+    def rank(self, rows: Sequence[Mapping]) -> tuple[float, float]:
+        """Sort key of a point (smaller is better): (-runs within the limit, value) for the
+        guarded objective, (0, value) for the paper's; (inf, inf) when it is not a candidate."""
+        value = self.value(rows)
+        if not math.isfinite(value):
+            return (math.inf, math.inf)
+        return (-float(self.runs_within_limit(rows)) if self.name == "guarded" else 0.0, value)
 
     def value(self, rows: Sequence[Mapping]) -> float:
         """The objective (m) of a point with these runs; +inf when it is not a candidate."""
@@ -396,6 +410,9 @@ class TunedController:
         With the guarded objective: what the paper's literal objective would have chosen,
         {'values': ..., 'objective_lateral_distance_std_m': ...} (None when nothing, or when
         the objective is already the paper's).
+    runs_within_limit : int or None
+        Guarded objective: how many of the chosen point's tuning runs reconfigured within the
+        deflection limit (None otherwise).
     """
 
     controller: str
@@ -409,11 +426,13 @@ class TunedController:
     objective: str = "paper"
     excluded: dict = field(default_factory=dict)
     paper_choice: dict | None = None
+    runs_within_limit: int | None = None
 
 
 def select(plan: TuningPlan, rows_by_id: Mapping[str, Mapping],
            objective: TuningObjective = TuningObjective("paper")) -> tuple[TunedController, GridSearchResult]:
-    """Pick the best grid point of a finished tuning plan (``grid_search`` on ``objective``)."""
+    """Pick the best grid point of a finished tuning plan (``grid_search`` on ``objective``; the
+    guarded objective ranks by ``TuningObjective.rank``)."""
     table = {json.dumps(point, sort_keys=True, default=list): [rows_by_id[s.run_id] for s in specs
                                                                 if s.run_id in rows_by_id]
              for point, specs in plan.specs_by_point}
@@ -422,6 +441,14 @@ def select(plan: TuningPlan, rows_by_id: Mapping[str, Mapping],
         return table[json.dumps(point, sort_keys=True, default=list)]
 
     result = grid_search(lambda p: objective.value(rows_of(p)), plan.grid)
+    if objective.name == "guarded":
+        # Lexicographic: more runs within the limit first, then the value; ties to grid order.
+        best_point, best_key = None, (math.inf, math.inf)
+        for point, _value in result.evaluations:
+            key = objective.rank(rows_of(point))
+            if key < best_key:
+                best_point, best_key = point, key
+        result = GridSearchResult(best_point=best_point, best_value=best_key[1], evaluations=result.evaluations)
     excluded: dict[str, int] = {}
     for point in plan.grid.points():
         reason = objective.exclusion(rows_of(point))
@@ -439,7 +466,9 @@ def select(plan: TuningPlan, rows_by_id: Mapping[str, Mapping],
                             overrides={} if best is None else plan.grid.overrides(best),
                             objective_lateral_distance_std_m=None if best is None else result.best_value,
                             grid_size=plan.grid.size, valid_points=result.finite_points, runs=len(plan.specs),
-                            objective=objective.name, excluded=excluded, paper_choice=paper_choice)
+                            objective=objective.name, excluded=excluded, paper_choice=paper_choice,
+                            runs_within_limit=(objective.runs_within_limit(rows_of(best))
+                                               if best is not None and objective.name == "guarded" else None))
     return tuned, result
 
 
@@ -461,6 +490,7 @@ def write_tuned(results_dir: str | os.PathLike, tuned: Sequence[TunedController]
                                            "objective_lateral_distance_std_m": t.objective_lateral_distance_std_m,
                                            "grid_size": t.grid_size, "valid_points": t.valid_points,
                                            "runs": t.runs, "excluded_points": dict(t.excluded),
+                                           "runs_within_limit": t.runs_within_limit,
                                            "paper_objective_choice": t.paper_choice} for t in tuned}}
     path = root / TUNED_FILE
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")

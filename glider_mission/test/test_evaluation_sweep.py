@@ -180,6 +180,28 @@ def test_select_with_the_guard_keeps_the_literal_choice_on_record():
     assert literal.values == {"k": 2.0} and literal.paper_choice is None
 
 
+def test_guarded_selection_prefers_more_runs_within_the_limit_then_the_std():
+    # Two tuning currents; no point stays within the limit on both unless stated. Oracle by hand:
+    # k=0.5 has both runs within the limit (std 40) and wins over k=1 (one run within, std 10)
+    # and over k=2 (none within, std 4: not a candidate).
+    grid = tuning.Grid("toy", (tuning.GridAxis("k", "controller.adrc.nlsef_gain", (0.5, 1.0, 2.0)),))
+    plan = tuning.tuning_plan("adrc", grid, [("moderate", "moderate"), ("strong", "strong")], tuning.tuning_seeds(1))
+    table = {0.5: [_tuning_row(40.0), _tuning_row(40.0)],
+             1.0: [_tuning_row(10.0), _tuning_row(10.0, reconfigured=False)],
+             2.0: [_tuning_row(4.0, deflection=5000.0), _tuning_row(4.0, reconfigured=False)]}
+    rows = {spec.run_id: row for point, specs in plan.specs_by_point for spec, row in zip(specs, table[point["k"]])}
+    guarded = tuning.TuningObjective("guarded", 800.0)
+    tuned, _ = tuning.select(plan, rows, guarded)
+    assert tuned.values == {"k": 0.5} and tuned.runs_within_limit == 2 and tuned.objective_lateral_distance_std_m == 40.0
+    assert tuned.excluded == {"deflection": 1}
+    # Without k=0.5's second good run, one run within the limit each: the smaller std wins.
+    table[0.5][1] = _tuning_row(40.0, reconfigured=False)
+    rows = {spec.run_id: row for point, specs in plan.specs_by_point for spec, row in zip(specs, table[point["k"]])}
+    tuned, _ = tuning.select(plan, rows, guarded)
+    assert tuned.values == {"k": 1.0} and tuned.runs_within_limit == 1 and tuned.objective_lateral_distance_std_m == 10.0
+    assert tuned.paper_choice["values"] == {"k": 2.0}
+
+
 def test_tuning_and_evaluation_seeds_are_disjoint():
     assert min(tuning.tuning_seeds(5)) > tuning.TUNING_SEED_BASE > 99999 - 1
 
