@@ -297,6 +297,12 @@ def test_replay_topic_selection(bag, clock_bag):
 
 # -- over DDS, as processes ----------------------------------------------------------------
 
+
+def _hz_rates(text: str, min_window: int = 5) -> list[float]:
+    """The 'average rate' figures of hz output whose window holds at least min_window samples."""
+    pairs = re.findall(r"^average rate: ([0-9.]+)\n\tmin: .* window: (\d+)$", text, re.M)
+    return [float(rate) for rate, window in pairs if int(window) >= min_window]
+
 def test_replay_makes_topic_echo_show_the_recorded_messages(bag, tmp_path, domain):
     replay = Replay(tmp_path, domain, bag, "--rate", "20", "--loop", "--delay", "0.5")
     try:
@@ -353,12 +359,15 @@ def test_replay_makes_topic_echo_show_the_recorded_messages(bag, tmp_path, domai
         # hz: 1 s of simulated time between messages at 20x = 20 Hz of wall time, 1 Hz in simulated time.
         r = run_all(domain, {"wall": ("hz", "/glider_1/state", "--timeout", "5"),
                              "sim": ("hz", "/glider_1/state", "--use-sim-time", "--timeout", "6")})
+        # A window hz restarted (the looping replay's clock jumps back to the bag's start: hz
+        # resets, as ros2 topic hz does on a backward jump) holds a sample or two and no rate yet
+        # (seen in CI under load: "average rate: 0.000 ... window: 1"): only windows of >= 5.
         assert r["wall"].returncode == 0, r["wall"].stderr
-        rates = [float(x) for x in re.findall(r"^average rate: ([0-9.]+)$", r["wall"].stdout, re.M)]
-        assert rates and 12 < rates[-1] < 40, r["wall"].stdout
         assert re.search(r"\tmin: [0-9.]+s max: [0-9.]+s std dev: [0-9.]+s window: \d+", r["wall"].stdout)
+        rates = _hz_rates(r["wall"].stdout)
+        assert rates and 12 < rates[-1] < 40, r["wall"].stdout
         assert r["sim"].returncode == 0, r["sim"].stderr
-        rates = [float(x) for x in re.findall(r"^average rate: ([0-9.]+)$", r["sim"].stdout, re.M)]
+        rates = _hz_rates(r["sim"].stdout)
         assert rates and 0.7 < rates[-1] < 1.4, r["sim"].stdout
         assert replay.proc.poll() is None, replay.output()
     finally:
