@@ -25,6 +25,7 @@ import time
 import numpy as np
 
 from glider_mission.cli import Parser, int_at_least, resolve_scenario
+from ocean_env.run_environment import LEASE_ENV, LEASE_RANGE_S, fault_stop_step, lease_from_environment
 
 CONTROLLER_CHOICES = ("dmpc", "mpc", "adrc")
 STATE_COLUMNS = ("state/x_m", "state/y_m", "state/heading_rad", "state/speed_mps", "state/depth_m",
@@ -41,7 +42,7 @@ def _dds_profile_error(args) -> str | None:
     """Put --lossy-link into the environment the nodes inherit; a profiles file that is not
     there is refused (Fast DDS would only log an error per node and run with its defaults)."""
     if args.lossy_link:
-        if args.liveliness_lease_s is None and not os.environ.get("GLIDER_LIVELINESS_LEASE_S", "").strip():
+        if args.liveliness_lease_s is None and not os.environ.get(LEASE_ENV, "").strip():
             args.liveliness_lease_s = LOSSY_LINK_LEASE_S
         if not os.environ.get(PROFILES_ENV):
             repo = os.environ.get("GLIDER_DMPC_REPO", "")
@@ -63,11 +64,11 @@ def _dds_profile_error(args) -> str | None:
 def _lease(name: str):
     def parse(text: str) -> float:
         try:
-            from ocean_env.run_environment import LEASE_ENV, lease_from_environment
-
             return lease_from_environment({LEASE_ENV: text})
-        except ValueError as err:
-            raise argparse.ArgumentTypeError(f"{name} {text!r}: {str(err).split(': ', 1)[1]}") from None
+        except ValueError:
+            low, high = LEASE_RANGE_S
+            raise argparse.ArgumentTypeError(f"{name} {text!r}: allowed a number of seconds in "
+                                             f"[{low:g}, {high:g}]") from None
     return parse
 
 
@@ -122,8 +123,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _dds_settings() -> dict[str, str]:
     """The DDS settings every node of the run inherits (recorded with the run: they change timing)."""
-    from ocean_env.run_environment import lease_from_environment
-
     return {"liveliness_lease_s": repr(lease_from_environment()),
             "dds_profiles_file": os.environ.get(PROFILES_ENV, "")}
 
@@ -253,11 +252,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     if args.liveliness_lease_s is not None:
         # Every node of the run reads it (ocean_env.run_environment): they must all offer and ask the same.
-        os.environ["GLIDER_LIVELINESS_LEASE_S"] = repr(args.liveliness_lease_s)
+        os.environ[LEASE_ENV] = repr(args.liveliness_lease_s)
     try:
-        # Importing the profiles reads the lease variable (and refuses a bad one).
-        from ocean_env.run_environment import fault_stop_step, lease_from_environment
-
         lease_from_environment()
         fault_stop_step(1)
     except ValueError as err:

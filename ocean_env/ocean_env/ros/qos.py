@@ -22,7 +22,7 @@ from __future__ import annotations
 from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 
-from ocean_env.run_environment import LEASE_ENV, LEASE_RANGE_S, lease_from_environment  # noqa: F401 (re-exported)
+from ocean_env.run_environment import lease_from_environment
 
 # A controller that dies (even by SIGKILL, which no shutdown code sees) is declared not
 # alive by DDS when its writers' lease runs out: this bounds the detection time. Fast DDS's
