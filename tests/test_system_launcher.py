@@ -70,13 +70,20 @@ def test_sigkill_of_the_launcher_leaves_no_node_running_and_the_bag_closed(own_d
     assert commands["/glider_1/control_command"] >= 30
 
 
+def _as_a_background_job():
+    """preexec_fn: SIGINT ignored, as a background job of a non-interactive shell (a CI runner's
+    ``cmd &``) inherits it; Ctrl-C (kill -INT) must still stop the launcher (seen: it did not, and
+    this test timed out on a fresh clone run that way)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def test_a_killed_node_leaves_no_shared_memory_and_ctrl_c_stops_everything(own_domain_env, tmp_path):
     before = fastdds_entries()
     out = tmp_path / "run"
     launcher = subprocess.Popen(["bash", str(RUN_MISSION), str(_three_glider_scenario(tmp_path)), "--steps", "3000",
                                  "--skip-preflight", "--no-bag", "--out", str(out)],
                                 env=own_domain_env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                                start_new_session=True)
+                                start_new_session=True, preexec_fn=_as_a_background_job)
     try:
         wait_for(lambda: mission_progress(out) >= 30, 180, "the mission to reach step 30")
         pids = json.loads((out / "pids.json").read_text())

@@ -12,12 +12,12 @@ import json
 import logging
 import os
 import pathlib
-import signal
 import subprocess
 import sys
 import time
 
 from glider_mission.cli import Parser, int_at_least
+from glider_mission.signals import interrupt_on_sigint_and_sigterm
 
 PRESETS = ("weak", "moderate", "strong", "extreme")
 DEFAULT_PRESETS = ("weak", "moderate", "strong")
@@ -194,10 +194,6 @@ def _scenario_pairs(presets) -> list[tuple[str, str]]:
     return [(p, p) for p in presets]
 
 
-def _raise_interrupt(_signum, _frame):
-    raise KeyboardInterrupt
-
-
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     try:
@@ -208,7 +204,7 @@ def main(argv: list[str] | None = None) -> int:
     from glider_mission import aggregate, sweep, tuning
 
     # SIGTERM (a supervisor, a batch system) stops the sweep as Ctrl-C does.
-    signal.signal(signal.SIGTERM, _raise_interrupt)
+    interrupt_on_sigint_and_sigterm()
 
     repo = pathlib.Path(__file__).resolve().parents[2]
     out = pathlib.Path(args.out).resolve()

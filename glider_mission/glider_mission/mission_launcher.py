@@ -25,6 +25,7 @@ import time
 import numpy as np
 
 from glider_mission.cli import Parser, int_at_least, resolve_scenario
+from glider_mission.signals import interrupt_on_sigint_and_sigterm
 from ocean_env.run_environment import LEASE_ENV, LEASE_RANGE_S, fault_stop_step, lease_from_environment
 
 CONTROLLER_CHOICES = ("dmpc", "mpc", "adrc")
@@ -189,10 +190,6 @@ def _stop(procs: dict, grace_s: float = 5.0) -> dict:
     return {name: p.returncode for name, p in procs.items()}
 
 
-def _raise_interrupt(_signum, _frame):
-    raise KeyboardInterrupt
-
-
 def _die_with_launcher(launcher_pid: int):
     """preexec_fn: the node gets SIGTERM when the launcher dies, even by SIGKILL (Linux prctl).
 
@@ -313,7 +310,7 @@ def main(argv: list[str] | None = None) -> int:
           flush=True)
     # SIGTERM (a supervisor, a test's timeout) stops the nodes like Ctrl-C does: every node runs in a
     # session of its own and would otherwise outlive the launcher.
-    signal.signal(signal.SIGTERM, _raise_interrupt)
+    interrupt_on_sigint_and_sigterm()
     procs: dict[str, subprocess.Popen] = {}
     recorder: dict[str, subprocess.Popen] = {}
     from glider_mission.shm_cleanup import fastdds_entries, remove_stale_segments

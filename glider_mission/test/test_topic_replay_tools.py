@@ -298,10 +298,19 @@ def test_replay_topic_selection(bag, clock_bag):
 # -- over DDS, as processes ----------------------------------------------------------------
 
 
-def _hz_rates(text: str, min_window: int = 5) -> list[float]:
-    """The 'average rate' figures of hz output whose window holds at least min_window samples."""
+def _hz_widest(text: str) -> tuple[float, int]:
+    """(rate, window) of the hz report whose window held the most intervals (the last such one).
+
+    The looping replay's clock jumps back at every pass and hz restarts its window, as ros2 topic
+    hz does; under load a report may also come from a window of one interval that two messages
+    share one /clock tick (interval 0, "average rate: 0.000"). The widest window is the steadiest
+    figure the output has."""
     pairs = re.findall(r"^average rate: ([0-9.]+)\n\tmin: .* window: (\d+)$", text, re.M)
-    return [float(rate) for rate, window in pairs if int(window) >= min_window]
+    if not pairs:
+        return float("nan"), 0
+    rate, window = max(reversed(pairs), key=lambda p: int(p[1]))
+    return float(rate), int(window)
+
 
 def test_replay_makes_topic_echo_show_the_recorded_messages(bag, tmp_path, domain):
     replay = Replay(tmp_path, domain, bag, "--rate", "20", "--loop", "--delay", "0.5")
@@ -356,24 +365,33 @@ def test_replay_makes_topic_echo_show_the_recorded_messages(bag, tmp_path, domai
         assert "  Reliability: BEST_EFFORT\n" in out and "  Durability: VOLATILE\n" in out
         assert r["unknown"].returncode == 1 and "Unknown topic '/not_there'" in r["unknown"].stderr
 
-        # hz: 1 s of simulated time between messages at 20x = 20 Hz of wall time, 1 Hz in simulated time.
-        r = run_all(domain, {"wall": ("hz", "/glider_1/state", "--timeout", "5"),
-                             "sim": ("hz", "/glider_1/state", "--use-sim-time", "--timeout", "6")})
-        # A window hz restarted (the looping replay's clock jumps back to the bag's start: hz
-        # resets, as ros2 topic hz does on a backward jump) holds a sample or two and no rate yet
-        # (seen in CI under load: "average rate: 0.000 ... window: 1"): only windows of >= 5.
-        assert r["wall"].returncode == 0, r["wall"].stderr
-        assert re.search(r"\tmin: [0-9.]+s max: [0-9.]+s std dev: [0-9.]+s window: \d+", r["wall"].stdout)
-        rates = _hz_rates(r["wall"].stdout)
-        assert rates and 12 < rates[-1] < 40, r["wall"].stdout
-        assert r["sim"].returncode == 0, r["sim"].stderr
-        rates = _hz_rates(r["sim"].stdout)
-        assert rates and 0.7 < rates[-1] < 1.4, r["sim"].stdout
         assert replay.proc.poll() is None, replay.output()
     finally:
         code = replay.stop()
     assert code == 0, replay.output()
     assert "stopped" in replay.output() and "Traceback" not in replay.output()
+
+
+def test_topic_hz_measures_the_replay_rate_in_wall_and_simulated_time(bag, tmp_path, domain):
+    # 1 s of simulated time between messages at 4x = 4 Hz of wall time, 1 Hz in simulated time.
+    # A pass of the bag takes about 5 s of wall time, several of hz's 1 s reports: at 20x a pass
+    # took as long as the report period, so under load every report could fall just after the
+    # clock jumped back (hz restarts its window then) and hold only a sample or two.
+    replay = Replay(tmp_path, domain, bag, "--rate", "4", "--loop", "--delay", "0.5")
+    try:
+        r = run_all(domain, {"wall": ("hz", "/glider_1/state", "--timeout", "10"),
+                             "sim": ("hz", "/glider_1/state", "--use-sim-time", "--timeout", "10")})
+        assert r["wall"].returncode == 0, r["wall"].stderr
+        assert re.search(r"\tmin: [0-9.]+s max: [0-9.]+s std dev: [0-9.]+s window: \d+", r["wall"].stdout)
+        rate, window = _hz_widest(r["wall"].stdout)
+        assert window >= 5 and 2.5 < rate < 6, r["wall"].stdout
+        assert r["sim"].returncode == 0, r["sim"].stderr
+        rate, window = _hz_widest(r["sim"].stdout)
+        assert window >= 5 and 0.7 < rate < 1.4, r["sim"].stdout
+        assert replay.proc.poll() is None, replay.output()
+    finally:
+        code = replay.stop()
+    assert code == 0, replay.output()
 
 
 def test_echo_started_first_sees_every_message_in_order(bag, tmp_path, domain):
