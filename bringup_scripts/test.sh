@@ -15,7 +15,8 @@ machine never cross-talk. Discovery is limited to this host (LOCALHOST).
 Options:
   --no-setup     do not run setup.sh first (the workspace must be built)
   --system       run the long fault and reliability suite (tests marked `fault`,
-                 docs/reliability.md) instead of the default run, which leaves it out
+                 docs/reliability.md) instead of the default run, which leaves it out;
+                 installs nftables first when missing (as root with apt-get)
   --help         show this help
   PYTEST_ARGS    passed to pytest, e.g. -k dds or tests/test_msgs_dds.py
 
@@ -44,6 +45,19 @@ if [ "$run_setup" -eq 1 ]; then
 fi
 # shellcheck disable=SC1091
 . bringup_scripts/env.sh
+
+if [ "$marker_expr" = "fault" ] && ! command -v nft >/dev/null 2>&1; then
+  # The packet-loss tests drop datagrams with nftables inside their own network namespaces.
+  if [ "$(id -u)" -eq 0 ] && command -v apt-get >/dev/null 2>&1; then
+    echo "[test] installing nftables for the packet-loss tests (apt-get install nftables)"
+    if ! { apt-get update -qq && apt-get install -y -qq nftables >/dev/null; }; then
+      echo "test.sh: apt-get install nftables failed: the packet-loss tests will be reported as skipped" >&2
+    fi
+  else
+    echo "test.sh: nftables (nft) not found and cannot be installed here (needs root and apt-get):" \
+      "the packet-loss tests will be reported as skipped" >&2
+  fi
+fi
 
 # One domain per run. The lock lives as long as this shell (and so pytest) does.
 lock_dir="${TMPDIR:-/tmp}/glider-dmpc-ros-domains"

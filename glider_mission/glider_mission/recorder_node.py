@@ -18,7 +18,7 @@ import json
 import signal
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
@@ -32,6 +32,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProf
 from rclpy.signals import SignalHandlerOptions
 
 from ocean_env.ros.params import check_unknown_parameters
+from glider_mission.bag.delivery import DeliveryTracker
 from glider_mission.bag.schema import SchemaNotFoundError, message_definition, type_description_hash
 from glider_mission.bag.writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE, BagWriter, BagError, offered_qos_profiles_yaml
 
@@ -158,15 +159,12 @@ class _Recorded:
     type_name: str
     qos: QoSProfile
     subscription: object
-    # Losses: the DDS message_lost events' counts (summed over re-subscriptions), and the gaps in
-    # the publication sequence numbers (counted only while the topic has a single publisher: the
-    # numbers are per writer and the message info does not say which writer sent a message).
+    # Losses: the DDS message_lost events' counts (summed over re-subscriptions); the gaps in
+    # the publication sequence numbers and the duplicates are the delivery tracker's.
     lost_events: int = 0
-    lost_gaps: int = 0
     # Taken after the drain's recording time at close and not recorded (drain()).
     lost_at_close: int = 0
-    single_publisher: bool = True
-    last_sequence: int | None = None
+    delivery: DeliveryTracker = field(default_factory=DeliveryTracker)
 
 
 def max_rss_kib(pid: str | int = "self") -> int | None:
@@ -291,7 +289,7 @@ class RecorderNode(Node):
                 self._subscribe(name, types[0], publishers)
             elif not all(_serves(q, existing.qos) for q in offered):
                 self._resubscribe(name, existing, offered, "a new publisher cannot serve")
-            elif existing.single_publisher and len(publishers) > 1:
+            elif existing.delivery.single_publisher and len(publishers) > 1:
                 # Two writers at once (also a restarted node while its old writer is still listed):
                 # their sequence numbers interleave, so gaps no longer count losses: keep-all.
                 self._resubscribe(name, existing, offered, "a second publisher; keep-all instead of")
@@ -314,7 +312,9 @@ class RecorderNode(Node):
                               type_description_hash=type_hash)
         qos = requested_qos(offered, self.params.reader_depth)
         self._warn_if_mixed(name, offered)
-        self._recorded[name] = _Recorded(type_name, qos, None, single_publisher=len(publishers) == 1)
+        self._recorded[name] = _Recorded(type_name, qos, None)
+        if len(publishers) > 1:
+            self._recorded[name].delivery.several_publishers()
         self._recorded[name].subscription = self._create(name, msg_class, qos)
         self.get_logger().info(f"recording {name} [{type_name}] {qos.reliability.name.lower()}, "
                                f"{qos.durability.name.lower()}, {qos.history.name.lower()}")
@@ -332,9 +332,9 @@ class RecorderNode(Node):
             f"{name}: {why} {existing.qos.reliability.name.lower()}/"
             f"{existing.qos.durability.name.lower()}/{existing.qos.history.name.lower()}; re-subscribing "
             f"{qos.reliability.name.lower()}/{qos.durability.name.lower()}/{qos.history.name.lower()} "
-            "(messages in flight may be recorded twice)")
+            "(a sample both readers deliver is recorded once: duplicates are dropped and counted)")
         old = existing.subscription
-        existing.single_publisher = False  # a second writer: its sequence numbers are its own
+        existing.delivery.several_publishers()  # a second writer: its sequence numbers are its own
         existing.subscription = self._create(name, message_type_class(existing.type_name), qos)
         existing.qos = qos
         self.destroy_subscription(old)
@@ -364,23 +364,18 @@ class RecorderNode(Node):
                                   throttle_duration_sec=1.0)
 
     @staticmethod
-    def _track_sequence(entry: _Recorded, info) -> None:
-        sequence = info.get("publication_sequence_number") if isinstance(info, dict) else None
-        if not isinstance(sequence, int) or sequence <= 0:
-            return
-        last = entry.last_sequence
-        if entry.single_publisher and last is not None and sequence > last + 1:
-            entry.lost_gaps += sequence - last - 1
-        if last is None or sequence > last or entry.single_publisher:
-            # Backwards with one publisher: a new writer (a restarted node) counting from 1 again.
-            entry.last_sequence = sequence
+    def _accept(entry: _Recorded, info) -> bool:
+        """The delivery tracker's verdict on one message info (False: a duplicate, dropped)."""
+        if not isinstance(info, dict):
+            return True
+        return entry.delivery.accept(info.get("source_timestamp"), info.get("publication_sequence_number"))
 
     def _on_message(self, name: str, data: bytes, info=None) -> None:
         if self._closed:
             return
         entry = self._recorded.get(name)
-        if entry is not None and info is not None:
-            self._track_sequence(entry, info)
+        if entry is not None and info is not None and not self._accept(entry, info):
+            return
         now_ns = self.get_clock().now().nanoseconds
         self.writer.write(name, now_ns, now_ns, data)
 
@@ -400,8 +395,7 @@ class RecorderNode(Node):
                 taken += 1
                 if record:
                     self._on_message(name, pair[0], pair[1])
-                else:
-                    self._track_sequence(entry, pair[1])
+                elif self._accept(entry, pair[1]):
                     entry.lost_at_close += 1
         return taken
 
@@ -413,9 +407,10 @@ class RecorderNode(Node):
         topics = {}
         for name, entry in sorted(self._recorded.items()):
             topics[name] = {"recorded": int(counts.get(name, 0)),
-                            "lost": max(entry.lost_events, entry.lost_gaps) + entry.lost_at_close,
-                            "lost_events": entry.lost_events, "lost_sequence_gaps": entry.lost_gaps,
-                            "lost_at_close": entry.lost_at_close, "gaps_counted": entry.single_publisher,
+                            "lost": max(entry.lost_events, entry.delivery.lost_gaps) + entry.lost_at_close,
+                            "lost_events": entry.lost_events, "lost_sequence_gaps": entry.delivery.lost_gaps,
+                            "lost_at_close": entry.lost_at_close, "gaps_counted": entry.delivery.single_publisher,
+                            "duplicates_dropped": entry.delivery.duplicates,
                             "history": entry.qos.history.name.lower()}
         return {"recorded_total": sum(t["recorded"] for t in topics.values()),
                 "lost_total": sum(t["lost"] for t in topics.values()),

@@ -417,3 +417,49 @@ def test_bad_parameters_exit_2(tmp_path, args, needle):
                             capture_output=True, text=True, timeout=60)
     assert result.returncode == 2 and needle in result.stderr, result.stderr
     assert "Traceback" not in result.stderr and not (tmp_path / "bag").exists()
+
+
+def test_a_second_latched_publisher_does_not_record_the_first_ones_history_twice(context, tmp_path):
+    """A restarted node's writer joins while its dead predecessor's is still listed: the recorder
+    re-subscribes keep-all, and the new reader receives the transient-local history the old one
+    had already delivered. Seen in the leader-restart fault test (an announcement recorded twice,
+    docs/reliability.md item 7); each sample must be in the bag once, the rest counted."""
+    bag = tmp_path / "bag"
+    first = rclpy.create_node("bag_test_first_writer", context=context)
+    second = rclpy.create_node("bag_test_second_writer", context=context)
+    clock_pub = first.create_publisher(Clock, "/clock", RELIABLE_QOS)
+    first_pub = first.create_publisher(GliderState, "/latched", LATCHED_QOS)
+    recorder = RecorderNode(context=context, parameter_overrides=[
+        Parameter("output_dir", value=str(bag)), Parameter("topic_discovery_period_s", value=0.1)])
+    executor = SingleThreadedExecutor(context=context)
+    for node in (first, second, recorder):
+        executor.add_node(node)
+    counts = recorder.writer.message_counts
+    try:
+        spin_until(executor, lambda: recorder.get_clock().now().nanoseconds == T0_NS, "clock",
+                   step=lambda: clock_pub.publish(clock_msg(T0_NS)))
+        for k in range(K):
+            first_pub.publish(stamp(GliderState(glider_id=1, step_index=k), T0_NS))
+        spin_until(executor, lambda: counts().get("/latched") == K, f"the first writer's {K} messages")
+        assert recorder.subscription_qos("/latched").history == HistoryPolicy.KEEP_LAST
+        second_pub = second.create_publisher(GliderState, "/latched", LATCHED_QOS)
+        spin_until(executor, lambda: recorder.subscription_qos("/latched").history == HistoryPolicy.KEEP_ALL
+                   and first_pub.get_subscription_count() == 1 and second_pub.get_subscription_count() == 1,
+                   "the recorder to re-subscribe keep-all")
+        # The new reader has the first writer's history again; give it time to arrive.
+        spin_until(executor, lambda: recorder.stats()["topics"]["/latched"]["duplicates_dropped"] == K,
+                   f"the {K} replayed samples")
+        second_pub.publish(stamp(GliderState(glider_id=2, step_index=K), T0_NS))
+        first_pub.publish(stamp(GliderState(glider_id=1, step_index=K + 1), T0_NS))
+        spin_until(executor, lambda: counts()["/latched"] == K + 2, "one more message of each writer")
+        for _ in range(20):  # nothing else arrives
+            executor.spin_once(timeout_sec=0.02)
+        stats = recorder.stats()["topics"]["/latched"]
+        recorder.close_bag()
+    finally:
+        executor.shutdown()
+        for node in (recorder, first, second):
+            node.destroy_node()
+    assert (stats["recorded"], stats["duplicates_dropped"], stats["lost"]) == (K + 2, K, 0)
+    steps = [m.decoded.step_index for m in iter_messages(bag, topics=["/latched"], decode=True)]
+    assert steps == list(range(K + 2))
