@@ -225,20 +225,27 @@ def test_overwritten_and_undrained_messages_are_counted_lost(context, tmp_path):
     assert stored["recorded"] + stored["lost"] == 316
 
 
-def test_a_best_effort_publisher_joining_a_reliable_topic_is_recorded(context, tmp_path):
-    bag = tmp_path / "bag"
-    first = rclpy.create_node("bag_test_reliable", context=context)
-    second = rclpy.create_node("bag_test_best_effort", context=context)
+def _two_writers_and_a_recorder(context, bag, names: tuple[str, str], topic: str, qos: QoSProfile):
+    """Two writer nodes (the first with /clock and a publisher on ``topic``), a recorder into
+    ``bag``, all in one executor, the clock started at T0_NS."""
+    first, second = (rclpy.create_node(n, context=context) for n in names)
     clock_pub = first.create_publisher(Clock, "/clock", RELIABLE_QOS)
-    reliable_pub = first.create_publisher(GliderState, "/mixed", RELIABLE_QOS)
+    first_pub = first.create_publisher(GliderState, topic, qos)
     recorder = RecorderNode(context=context, parameter_overrides=[
         Parameter("output_dir", value=str(bag)), Parameter("topic_discovery_period_s", value=0.1)])
     executor = SingleThreadedExecutor(context=context)
     for node in (first, second, recorder):
         executor.add_node(node)
+    spin_until(executor, lambda: recorder.get_clock().now().nanoseconds == T0_NS, "clock",
+               step=lambda: clock_pub.publish(clock_msg(T0_NS)))
+    return first, second, first_pub, recorder, executor
+
+
+def test_a_best_effort_publisher_joining_a_reliable_topic_is_recorded(context, tmp_path):
+    bag = tmp_path / "bag"
+    first, second, reliable_pub, recorder, executor = _two_writers_and_a_recorder(
+        context, bag, ("bag_test_reliable", "bag_test_best_effort"), "/mixed", RELIABLE_QOS)
     try:
-        spin_until(executor, lambda: recorder.get_clock().now().nanoseconds == T0_NS, "clock",
-                   step=lambda: clock_pub.publish(clock_msg(T0_NS)))
         spin_until(executor, lambda: reliable_pub.get_subscription_count() >= 1, "the reliable subscription")
         assert recorder.subscription_qos("/mixed").reliability == ReliabilityPolicy.RELIABLE
         best_effort_pub = second.create_publisher(GliderState, "/mixed", BEST_EFFORT_QOS)
@@ -425,19 +432,10 @@ def test_a_second_latched_publisher_does_not_record_the_first_ones_history_twice
     had already delivered. Seen in the leader-restart fault test (an announcement recorded twice,
     docs/reliability.md item 7); each sample must be in the bag once, the rest counted."""
     bag = tmp_path / "bag"
-    first = rclpy.create_node("bag_test_first_writer", context=context)
-    second = rclpy.create_node("bag_test_second_writer", context=context)
-    clock_pub = first.create_publisher(Clock, "/clock", RELIABLE_QOS)
-    first_pub = first.create_publisher(GliderState, "/latched", LATCHED_QOS)
-    recorder = RecorderNode(context=context, parameter_overrides=[
-        Parameter("output_dir", value=str(bag)), Parameter("topic_discovery_period_s", value=0.1)])
-    executor = SingleThreadedExecutor(context=context)
-    for node in (first, second, recorder):
-        executor.add_node(node)
+    first, second, first_pub, recorder, executor = _two_writers_and_a_recorder(
+        context, bag, ("bag_test_first_writer", "bag_test_second_writer"), "/latched", LATCHED_QOS)
     counts = recorder.writer.message_counts
     try:
-        spin_until(executor, lambda: recorder.get_clock().now().nanoseconds == T0_NS, "clock",
-                   step=lambda: clock_pub.publish(clock_msg(T0_NS)))
         for k in range(K):
             first_pub.publish(stamp(GliderState(glider_id=1, step_index=k), T0_NS))
         spin_until(executor, lambda: counts().get("/latched") == K, f"the first writer's {K} messages")
