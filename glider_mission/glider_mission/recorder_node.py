@@ -45,6 +45,12 @@ DRAIN_COUNT_LIMIT_S = 1.5
 DRAIN_IDLE_S = 0.1
 # Messages taken from one subscription before the next is served (drain only).
 DRAIN_BATCH = 64
+# Messages taken straight from a subscription after the executor handed it one. rclpy's
+# executor takes one sample per ready subscription per wait, so a topic that comes in bursts
+# (the comms channel's drop events, about 8 a step) was served at the executor's wait rate
+# and, on a loaded machine, fell behind until its keep-last reader overwrote samples: half of
+# /comms/events counted lost in the two-domain isolation test (docs/reliability.md).
+TAKE_MORE = 32
 DEFAULT_READER_DEPTH = 2000
 METADATA_RECORD = "glider_mission"
 # Written at close: what was recorded and lost per topic, and the recorder's peak memory (docs/bags.md).
@@ -322,7 +328,7 @@ class RecorderNode(Node):
     def _create(self, name: str, msg_class, qos: QoSProfile):
         events = SubscriptionEventCallbacks(incompatible_qos=lambda event, n=name: self._incompatible(n, event),
                                             message_lost=lambda event, n=name: self._lost(n, event))
-        return self.create_subscription(msg_class, name, lambda data, info, n=name: self._on_message(n, data, info),
+        return self.create_subscription(msg_class, name, lambda data, info, n=name: self._on_delivery(n, data, info),
                                         qos, raw=True, event_callbacks=events)
 
     def _resubscribe(self, name: str, existing: _Recorded, offered: list[QoSProfile], why: str) -> None:
@@ -379,25 +385,34 @@ class RecorderNode(Node):
         now_ns = self.get_clock().now().nanoseconds
         self.writer.write(name, now_ns, now_ns, data)
 
+    def _on_delivery(self, name: str, data: bytes, info=None) -> None:
+        """The executor's one message, then up to TAKE_MORE more of the same topic from DDS."""
+        self._on_message(name, data, info)
+        entry = self._recorded.get(name)
+        if entry is not None and not self._closed:
+            self._take(name, entry, True, TAKE_MORE)
+
+    def _take(self, name: str, entry: _Recorded, record: bool, batch: int) -> int:
+        sub = entry.subscription
+        if sub is None:
+            return 0
+        taken = 0
+        for _ in range(batch):
+            with sub.handle:
+                pair = sub.handle.take_message(sub.msg_type, sub.raw)
+            if pair is None:
+                break
+            taken += 1
+            if record:
+                self._on_message(name, pair[0], pair[1])
+            elif self._accept(entry, pair[1]):
+                entry.lost_at_close += 1
+        return taken
+
     def take_pending(self, record: bool, batch: int = DRAIN_BATCH) -> int:
         """Take up to ``batch`` messages of every subscription straight from DDS (no executor);
         record them, or (``record`` False) count them as lost at close. Returns how many were taken."""
-        taken = 0
-        for name, entry in list(self._recorded.items()):
-            sub = entry.subscription
-            if sub is None:
-                continue
-            for _ in range(batch):
-                with sub.handle:
-                    pair = sub.handle.take_message(sub.msg_type, sub.raw)
-                if pair is None:
-                    break
-                taken += 1
-                if record:
-                    self._on_message(name, pair[0], pair[1])
-                elif self._accept(entry, pair[1]):
-                    entry.lost_at_close += 1
-        return taken
+        return sum(self._take(name, entry, record, batch) for name, entry in list(self._recorded.items()))
 
     def stats(self) -> dict:
         """Per topic: recorded, lost (the larger of the DDS events' count and the sequence gaps, plus

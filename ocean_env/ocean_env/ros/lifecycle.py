@@ -29,6 +29,35 @@ def liveliness_transition(status) -> bool | None:
     return None
 
 
+# Longest wait, at the end of a mission, for the readers to acknowledge what this process's
+# reliable writers sent (wall clock, all publishers together).
+ACK_WAIT_S = 3.0
+
+
+def wait_for_acknowledgements(nodes: Sequence, limit_s: float = ACK_WAIT_S) -> bool:
+    """Before a node leaves, let its reliable writers finish delivering (at most ``limit_s``).
+
+    A sample the lockstep partner has acknowledged may not yet have reached every other
+    reader: on a lossy link the recorder's copy of a controller's last prediction was still
+    being repaired when the controller exited, and the bag missed it (issue 8, item 9; not
+    counted as lost: nothing came after it). A reader that is gone without being unmatched yet
+    holds the wait to the limit; True if every writer was acknowledged in time.
+    """
+    import time
+
+    from rclpy.duration import Duration
+
+    end = time.monotonic() + limit_s
+    acked = True
+    for node in nodes:
+        for pub in list(node.publishers):
+            left = end - time.monotonic()
+            if left <= 0:
+                return False
+            acked = pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))) and acked
+    return acked
+
+
 def run_nodes(program: str, make_nodes: Callable[[], Sequence], argv: list[str] | None = None,
               until: Callable[[], bool] | None = None, errors: tuple = (ValueError,),
               stop_when_exit_status: bool = False) -> int:
@@ -77,6 +106,7 @@ def run_nodes(program: str, make_nodes: Callable[[], Sequence], argv: list[str] 
                 executor.spin_once()
             for _ in range(5):
                 executor.spin_once(timeout_sec=0.02)
+            wait_for_acknowledgements(nodes)
             set_statuses = [v for v in statuses() if v is not None]
             # Stopped from outside (rclpy shut down) before every node had a status: as Ctrl-C.
             return max(set_statuses) if len(set_statuses) == len(nodes) else 0
@@ -87,6 +117,7 @@ def run_nodes(program: str, make_nodes: Callable[[], Sequence], argv: list[str] 
                 executor.spin_once(timeout_sec=0.1)
             for _ in range(5):
                 executor.spin_once(timeout_sec=0.02)
+            wait_for_acknowledgements(nodes)
     except errors as err:
         sys.stderr.write(f"{program}: {err}\n")
         return 2
