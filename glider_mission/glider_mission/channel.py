@@ -111,3 +111,51 @@ class ChannelRouter:
         announcements = self._evaluator.deliver(step_index, MessageKind.LEADER_ANNOUNCEMENT, nodes, alive_n,
                                                 self._from_evaluator)
         return StepRouting(traj, reports, announcements)
+
+
+def step_ready(*, have_state: np.ndarray, have_trajectory: np.ndarray, have_report: np.ndarray,
+               alive: np.ndarray, rotation: bool, leader_alive: bool, leader_ack_index: int | None,
+               announcements_held, closed: bool = False) -> bool:
+    """Whether the comms channel can route step k with what has arrived for it.
+
+    Parameters
+    ----------
+    have_state, have_trajectory, have_report, alive : ndarray of bool, shape (N,)
+        Per glider: its true state of step k arrived (from the simulator); its prediction and
+        its report for the evaluator arrived; its controller is alive (liveliness). A
+        controller that is not alive is not waited for: its messages are NODE_DOWN drops.
+    rotation : bool
+        Leader rotation on (then reports and the evaluator's acknowledgement count).
+    leader_alive : bool
+        The leader evaluator is alive. While it is not, nobody waits for it and the newest
+        announcement held is relayed, so the gliders keep the last leader.
+    leader_ack_index : int or None
+        The evaluator's acknowledgement of step k: the newest evaluation index it had made
+        (-1: none yet); None while no acknowledgement arrived.
+    announcements_held : container of int
+        Evaluation indices of the announcements the channel holds.
+    closed : bool
+        The simulator moved past step k (a state of step k + 1 arrived) before the channel's
+        acknowledgement of k: it only does so when k's deadline passed, i.e. a controller was
+        stalled (alive, but silent). What did not arrive for k by then would reach nobody in
+        time, so k is routed with what is here (once every state is in); waiting instead would
+        hold the whole fleet's inboxes for as long as one controller stalls.
+    """
+    if not bool(np.all(have_state)):
+        return False
+    if closed:
+        return True
+    alive = np.asarray(alive, dtype=bool)
+    if bool(np.any(alive & ~np.asarray(have_trajectory, dtype=bool))):
+        return False
+    reports_in = not bool(np.any(alive & ~np.asarray(have_report, dtype=bool)))
+    if rotation and not leader_alive:
+        return reports_in
+    if leader_ack_index is None:
+        return False
+    if rotation:
+        if not reports_in:
+            return False
+        if leader_ack_index >= 0 and leader_ack_index not in announcements_held:
+            return False
+    return True

@@ -24,7 +24,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
 
-from glider_mission.channel import ChannelRouter
+from glider_mission.channel import ChannelRouter, step_ready
 from glider_msgs.msg import (CommsEvent, EvaluatorInbox, GliderReport, GliderState, InboxBatch, LeaderAnnouncement,
                              LockstepSignal, PredictedTrajectory)
 from ocean_env.comms import MessageKind
@@ -196,39 +196,18 @@ class CommsNode(LockstepNode):
         return self._announcements[max(self._announcements)] if self._announcements else None
 
     def _closed(self, k: int) -> bool:
-        """Whether the simulator has moved past step k (a state of step k + 1 arrived).
-
-        It only does so before this channel's acknowledgement of k when the step's deadline
-        passed: a controller was stalled (alive, but silent). What did not arrive for k by
-        then would reach nobody in time, so the step is routed with what is here and the
-        missing glider's messages are NODE_DOWN drops for that step; its late messages are
-        then ignored like any for a finished step. Waiting instead would hold the whole
-        fleet's inboxes, and so every other glider, for as long as one controller stalls.
-        """
+        """The simulator moved past step k (a state of step k + 1 arrived): see step_ready."""
         later = self._steps.get(k + 1)
         return later is not None and bool(later.have_state.any())
 
     def _ready(self, slot: _Step, closed: bool = False) -> bool:
-        if not slot.have_state.all():
-            return False
-        if closed:
-            return True
-        # A controller that is not alive is not waited for: its messages are NODE_DOWN drops.
-        alive = self._alive
-        if any(t is None for t, a in zip(slot.trajectories, alive) if a):
-            return False
-        if self.rotation and not self._leader_alive:
-            # Nobody to wait for: route with the newest announcement held.
-            return not any(r is None for r, a in zip(slot.reports, alive) if a)
-        if slot.leader_ack is None:
-            return False
-        if self.rotation:
-            if any(r is None for r, a in zip(slot.reports, alive) if a):
-                return False
-            latest = int(slot.leader_ack.latest_evaluation_index)
-            if latest >= 0 and latest not in self._announcements:
-                return False
-        return True
+        ack = slot.leader_ack
+        return step_ready(have_state=slot.have_state,
+                          have_trajectory=np.array([t is not None for t in slot.trajectories]),
+                          have_report=np.array([r is not None for r in slot.reports]), alive=self._alive,
+                          rotation=self.rotation, leader_alive=self._leader_alive,
+                          leader_ack_index=None if ack is None else int(ack.latest_evaluation_index),
+                          announcements_held=self._announcements, closed=closed)
 
     def _try_route(self) -> None:
         while self._next_step in self._steps and \
