@@ -450,5 +450,12 @@ def test_random_packet_loss_between_the_hosts(own_domain_env, tmp_path, loss_per
         assert diff <= 1e-9
     if not misses:
         assert figures["trajectories_recorded_per_glider"] == [steps] * gliders
-    if events:
-        assert dormant > 0  # a lost lease is recorded as dormant steps
+    # A lease that ran out on the lossy link is recorded as an event; every glider that lost
+    # its lease has it back by the end (its last event is "alive"). It costs dormant steps only
+    # if a deadline passed meanwhile: seen at 50 % (2026-12-16): glider 2 lost at step 0 and
+    # back at step 1 during discovery, its commands all in time, 0 dormant steps, the run the
+    # engine's.
+    last_state = {}
+    for _k, g, alive in events:
+        last_state[int(g)] = int(alive)
+    assert all(alive == 1 for alive in last_state.values()), events
