@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import os
 import sys
+import time
 from typing import Callable, Sequence
 
 import rclpy
+from rclpy.duration import Duration
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
@@ -43,10 +45,6 @@ def wait_for_acknowledgements(nodes: Sequence, limit_s: float = ACK_WAIT_S) -> b
     counted as lost: nothing came after it). A reader that is gone without being unmatched yet
     holds the wait to the limit; True if every writer was acknowledged in time.
     """
-    import time
-
-    from rclpy.duration import Duration
-
     end = time.monotonic() + limit_s
     acked = True
     for node in nodes:
@@ -86,8 +84,6 @@ def run_nodes(program: str, make_nodes: Callable[[], Sequence], argv: list[str] 
     profiler = None
     if profile_dir:
         import cProfile
-
-        import time
 
         profiler = cProfile.Profile(time.process_time)
         profiler.enable()
