@@ -33,6 +33,7 @@ from glider_dmpc.controller import OwnFix, SharedTrajectory
 from glider_dmpc.mission_file import load_controller_mission
 from glider_msgs.msg import (ControlCommand, GliderReport, InboxBatch, LockstepSignal, NavigationFix,
                              PredictedTrajectory)
+from ocean_env.lockstep import Resync, StepPairing
 from ocean_env.ros import qos, topics
 from ocean_env.ros.lifecycle import LockstepNode, run_nodes
 from ocean_env.ros.params import check_unknown_parameters
@@ -112,15 +113,11 @@ class ControllerNode(LockstepNode):
         self.controller_code = CONTROLLER_CODES[mission.config.name]
         # A new incarnation at every start: the simulator rejects commands of an older one.
         self.incarnation = int.from_bytes(os.urandom(6), "big")
-        self._fixes: dict[int, NavigationFix] = {}
-        self._inboxes: dict[int, InboxBatch] = {}
-        self._next_step = 0
-        self._first_step = 0
+        self._pairing: StepPairing[NavigationFix, InboxBatch] = StepPairing(Resync.NEWEST_CURRENT)
         self.command_pub = self.create_publisher(ControlCommand, topics.CONTROL_COMMAND, qos.CONTROL_LIVELY)
         self.trajectory_pub = self.create_publisher(PredictedTrajectory, topics.PREDICTED_TRAJECTORY,
                                                     qos.CONTROL_LIVELY)
         self.report_pub = self.create_publisher(GliderReport, topics.REPORT, qos.CONTROL_LIVELY)
-        self._synced = False
         self._stop_at_step = fault_stop_step(self.params.glider_id)
         self.rejected_trajectories = 0  # received predictions the core refused (NaN, a wrong id)
         # Asking for the simulator's lease makes Fast DDS watch it (with none asked, a killed
@@ -131,62 +128,39 @@ class ControllerNode(LockstepNode):
 
     # Callbacks store, then step.
     def _on_fix(self, msg: NavigationFix) -> None:
-        if not self._synced or int(msg.step_index) >= self._next_step:
-            self._fixes[int(msg.step_index)] = msg
+        self._pairing.offer_current(int(msg.step_index), msg)
         self._try_step()
 
     def _on_inbox(self, msg: InboxBatch) -> None:
-        if not self._synced or int(msg.step_index) + 1 >= self._next_step:
-            self._inboxes[int(msg.step_index)] = msg
+        self._pairing.offer_previous(int(msg.step_index), msg)
         self._try_step()
 
     def _try_step(self) -> None:
-        if not self._synced:
-            if not self._fixes:
-                return
-            # The first fix this incarnation sees sets where it starts: step 0 at a normal start;
-            # after a restart mid-mission the oldest fix the transient-local history replays, from
-            # which it catches up (its commands for past steps are rejected by the simulator as
-            # stale, and counted). The first step needs no inbox: nothing was delivered to it yet.
-            self._next_step = min(self._fixes)
-            self._first_step = self._next_step
-            self._synced = True
-        while True:
-            k = self._next_step
-            fix = self._fixes.get(k)
-            if fix is None or (k > self._first_step and (k - 1) not in self._inboxes):
-                # Each stream arrives in order: once a later fix (or a later inbox) is here, the one
-                # missing will never come (a restart whose replayed histories do not line up). Start
-                # again from the newest fix instead of waiting for ever. Never happens in a run
-                # without restarts: there every step's messages all arrive.
-                fix_gone = fix is None and any(s > k for s in self._fixes)
-                inbox_gone = fix is not None and any(s >= k for s in self._inboxes)
-                if not (fix_gone or inbox_gone):
-                    return
-                newest = max(self._fixes)
-                self._fixes = {newest: self._fixes[newest]}
-                self._inboxes = {s: b for s, b in self._inboxes.items() if s >= newest - 1}
-                self._next_step = self._first_step = newest
-                continue
-            if k > self._first_step:
-                batch = self._inboxes.pop(k - 1)
-                for traj in batch.trajectories:
-                    try:
-                        self.agent.receive_trajectory(shared_trajectory(traj))
-                    except ValueError as err:
-                        # A forged or corrupt prediction (NaN, a wrong id) is refused by the core;
-                        # it is skipped like a lost one (the held prediction is used) and counted,
-                        # never allowed to stop the controller or reach a command.
-                        self.rejected_trajectories += 1
-                        self.get_logger().warning(
-                            f"step {k}: prediction of glider {traj.glider_id} (step {traj.step_index}) refused: "
-                            f"{err} ({self.rejected_trajectories} refused so far)",
-                            throttle_duration_sec=10.0)
-                for ann in batch.announcements:
-                    self.agent.receive_announcement(announcement(ann, self.dt_s))
-            del self._fixes[k]
-            self._step(fix)
-            self._next_step = k + 1
+        # The pairing (ocean_env.lockstep, rule NEWEST_CURRENT) decides which steps can run: at a
+        # normal start from step 0; after a restart mid-mission from the oldest fix the
+        # transient-local history replays (its commands for past steps are rejected by the
+        # simulator as stale, and counted), and from the newest fix when the replayed histories
+        # do not line up.
+        for ready in self._pairing.pop_ready():
+            if ready.previous is not None:
+                self._apply_inbox(ready.step_index, ready.previous)
+            self._step(ready.current)
+
+    def _apply_inbox(self, k: int, batch: InboxBatch) -> None:
+        for traj in batch.trajectories:
+            try:
+                self.agent.receive_trajectory(shared_trajectory(traj))
+            except ValueError as err:
+                # A forged or corrupt prediction (NaN, a wrong id) is refused by the core; it is
+                # skipped like a lost one (the held prediction is used) and counted, never
+                # allowed to stop the controller or reach a command.
+                self.rejected_trajectories += 1
+                self.get_logger().warning(
+                    f"step {k}: prediction of glider {traj.glider_id} (step {traj.step_index}) refused: "
+                    f"{err} ({self.rejected_trajectories} refused so far)",
+                    throttle_duration_sec=10.0)
+        for ann in batch.announcements:
+            self.agent.receive_announcement(announcement(ann, self.dt_s))
 
     def _step(self, fix_msg: NavigationFix) -> None:
         k = int(fix_msg.step_index)

@@ -23,6 +23,7 @@ from rclpy.clock import Clock, ClockType
 from glider_leader.election import GliderReport, LeaderConfig
 from glider_leader.evaluator import Evaluator, ReportMessage, launch_reports
 from glider_msgs.msg import EvaluatorInbox, LeaderAnnouncement, LeaderCandidateScore, LockstepSignal
+from ocean_env.lockstep import Resync, StepPairing
 from ocean_env.ros import qos, topics
 from ocean_env.ros.lifecycle import LockstepNode, run_nodes
 from ocean_env.ros.params import check_unknown_parameters
@@ -91,12 +92,9 @@ class LeaderNode(LockstepNode):
         self.evaluator = Evaluator(self.config, self.n, int(scenario.formation.leader_index), launch_reports(scenario))
         self.incarnation = int.from_bytes(os.urandom(6), "big")
         self.latest_evaluation_index = -1
-        self._steps: set[int] = set()
-        self._inboxes: dict[int, EvaluatorInbox] = {}
-        self._next_step = 0
+        self._pairing: StepPairing[LockstepSignal, EvaluatorInbox] = StepPairing(Resync.FIRST_COMPLETE)
         self.announcement_pub = self.create_publisher(LeaderAnnouncement, topics.LEADER_ANNOUNCEMENT,
                                                       qos.LATCHED_LIVELY)
-        self._synced = False
         self.ack_pub = self.create_publisher(LockstepSignal, topics.ACK, qos.CONTROL)
         self.create_subscription(LockstepSignal, topics.STEP, self._on_step, qos.CONTROL_LIVELY,
                                  event_callbacks=self.watch_simulator(LockstepSignal))
@@ -109,44 +107,29 @@ class LeaderNode(LockstepNode):
         """Say what step k still waits for when nothing moved for 5 s (diagnostic, wall clock)."""
         if (self._wall.now() - self._last_progress).nanoseconds < 5e9:
             return
-        k = self._next_step
-        missing = [] if k in self._steps else [f"step signal {k}"]
-        if k > 0 and (k - 1) not in self._inboxes:
-            missing.append(f"evaluator inbox {k - 1}")
-        steps = f"{min(self._steps)}..{max(self._steps)}" if self._steps else "none"
-        inboxes = f"{min(self._inboxes)}..{max(self._inboxes)}" if self._inboxes else "none"
+        k = self._pairing.next_step
+        no_step, no_inbox = self._pairing.waiting_for()
+        missing = ([f"step signal {k}"] if no_step else []) + ([f"evaluator inbox {k - 1}"] if no_inbox else [])
+        steps, inboxes = self._pairing.held()
+        steps_text = f"{steps[0]}..{steps[-1]}" if steps else "none"
+        inboxes_text = f"{inboxes[0]}..{inboxes[-1]}" if inboxes else "none"
         self.get_logger().warning(f"step {k} waits for: {', '.join(missing) or 'nothing (?)'}; held step signals "
-                                  f"{steps}, inboxes {inboxes}; synced {self._synced}")
+                                  f"{steps_text}, inboxes {inboxes_text}; synced {self._pairing.synced}")
 
     def _on_step(self, msg: LockstepSignal) -> None:
-        if msg.source == LockstepSignal.SOURCE_SIMULATOR and \
-                (not self._synced or int(msg.step_index) >= self._next_step):
-            self._steps.add(int(msg.step_index))
+        if msg.source == LockstepSignal.SOURCE_SIMULATOR:
+            self._pairing.offer_current(int(msg.step_index), msg)
         self._try_step()
 
     def _on_inbox(self, msg: EvaluatorInbox) -> None:
-        if not self._synced or int(msg.step_index) + 1 >= self._next_step:
-            self._inboxes[int(msg.step_index)] = msg
+        self._pairing.offer_previous(int(msg.step_index), msg)
         self._try_step()
 
-    def _sync(self) -> bool:
-        """Where this incarnation starts: step 0, or after a restart mid-mission the oldest step
-        the transient-local history replays whose inbox k - 1 is there too, resuming from the
-        announcement that inbox says the fleet holds (docs/ros.md, "Dead nodes, restarts")."""
-        if not self._steps:
-            return False
-        k0 = min(self._steps)
-        if k0 == 0:
-            self._synced = True
-            return True
-        candidates = sorted(s for s in self._steps if (s - 1) in self._inboxes)
-        if not candidates:
-            return False
-        k0 = candidates[0]
-        self._steps = {s for s in self._steps if s >= k0}
-        self._inboxes = {s: m for s, m in self._inboxes.items() if s >= k0 - 1}
-        self._next_step = k0
-        relayed = list(self._inboxes[k0 - 1].relayed_announcements)
+    def _resume(self, k0: int, inbox: EvaluatorInbox) -> None:
+        """After a restart mid-mission (docs/ros.md, "Dead nodes, restarts"): the pairing
+        (ocean_env.lockstep, rule FIRST_COMPLETE) starts at the first step whose inbox k0 - 1 is
+        held; resume from the announcement that inbox says the fleet holds."""
+        relayed = list(inbox.relayed_announcements)
         # Never resume backwards: after a resync this incarnation may already have evaluated
         # beyond what the inbox says the fleet holds (seen: evaluation index 2 issued twice).
         if self.rotation and relayed and int(relayed[-1].evaluation_index) > self.latest_evaluation_index:
@@ -157,34 +140,14 @@ class LeaderNode(LockstepNode):
                                    f"{ann.evaluation_index} of step {ann.step_index}); continuing after it")
         else:
             self.get_logger().info(f"restarted at step {k0}")
-        self._synced = True
-        return True
 
     def _try_step(self) -> None:
-        if not self._synced and not self._sync():
-            return
-        while True:
-            k = self._next_step
-            have_step = k in self._steps
-            have_inbox = k == 0 or (k - 1) in self._inboxes
-            if not (have_step and have_inbox):
-                # Each stream arrives in order: once a later one is here, the missing one will never
-                # come (after a restart the step and inbox histories replay separately and need not
-                # line up). Start again from the first step that has both. Never happens in a run
-                # without restarts, where every step's messages arrive.
-                step_gone = not have_step and any(s > k for s in self._steps)
-                inbox_gone = not have_inbox and any(s >= k for s in self._inboxes)
-                if k == 0 or not (step_gone or inbox_gone):
-                    return
-                self._steps = {s for s in self._steps if s > k}
-                self._inboxes = {s: m for s, m in self._inboxes.items() if s >= k}
-                self._synced = False
-                if not self._sync():
-                    return
-                continue
-            self._steps.discard(k)
-            if k > 0:
-                self._apply_inbox(self._inboxes.pop(k - 1))
+        for ready in self._pairing.pop_ready():
+            k = ready.step_index
+            if ready.previous is not None:
+                if ready.resynced:
+                    self._resume(k, ready.previous)
+                self._apply_inbox(ready.previous)
             t_s = self.start_time_s + k * self.dt_s
             last = self.evaluator.last_step
             if self.rotation and (last is None or k > last):
@@ -197,7 +160,6 @@ class LeaderNode(LockstepNode):
                                  latest_evaluation_index=self.latest_evaluation_index)
             ack.header.stamp, ack.header.frame_id = stamp_of(t_s), self.params.frame_id
             self.ack_pub.publish(ack)
-            self._next_step = k + 1
             self._last_progress = self._wall.now()
 
     def _apply_inbox(self, msg: EvaluatorInbox) -> None:

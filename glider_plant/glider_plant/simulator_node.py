@@ -31,6 +31,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 
 from glider_msgs.msg import ControlCommand, GliderState, LeaderAnnouncement, LockstepSignal, NavigationFix
 from glider_plant.simulator import FleetSimulator, OfferedCommand, leader_series, write_progress
+from ocean_env.lockstep import StepTimer
 from ocean_env.ros import qos, topics
 from ocean_env.ros.lifecycle import liveliness_transition, LockstepNode, run_nodes
 from ocean_env.ros.params import check_unknown_parameters
@@ -39,10 +40,7 @@ from ocean_env.scenario import ScenarioError, load_scenario
 from ocean_env.silent_zones import in_any_zone
 
 RESEND_INTERVAL_S = 1.0  # wall-clock time after which an unanswered step's messages are sent again
-# ... doubling after each resend of the same step, up to this: on a lossy link a step often takes
-# longer than 1 s, and resending every second only added traffic (258 extra fixes in 100 steps at
-# 50 % loss, docs/reliability.md item 9).
-RESEND_MAX_INTERVAL_S = 8.0
+RESEND_MAX_INTERVAL_S = 8.0  # ... doubling after each re-send of the same step up to this (ocean_env.lockstep)
 
 
 @dataclass(frozen=True)
@@ -142,9 +140,7 @@ class SimulatorNode(LockstepNode):
         self.deadline_misses = 0
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         self._t0 = self._wall.now()
-        self._step_started = None
-        self._last_publish = None
-        self._resend_interval_s = RESEND_INTERVAL_S
+        self._step_timer = StepTimer(self.params.command_deadline_s, RESEND_INTERVAL_S, RESEND_MAX_INTERVAL_S)
         self._t_step0 = None
         self._announcements: list[tuple[int, int, int]] = []
         self.initial_leader = int(scenario.formation.leader_index)
@@ -201,16 +197,12 @@ class SimulatorNode(LockstepNode):
                 self.exit_code = 1
                 self.done = True
             return
-        if self._step_started is not None and self._last_publish is not None and \
-                (now - self._last_publish).nanoseconds * 1e-9 > self._resend_interval_s:
-            # Discovery is not symmetric: a reader may match a little after the writer saw it,
-            # and a volatile message sent in between is lost to it. Re-sending the step's
-            # messages is harmless (every receiver keys on the step index and ignores what it
-            # has already used) and closes that gap.
+        due = self._step_timer.poll(now.nanoseconds * 1e-9)
+        if due.resend:
+            # Re-sending the step's messages is harmless (every receiver keys on the step index
+            # and ignores what it has already used) and closes discovery's gap (StepTimer).
             self._publish_step(resend=True)
-            self._resend_interval_s = min(2.0 * self._resend_interval_s, RESEND_MAX_INTERVAL_S)
-        if self._step_started is not None and \
-                (now - self._step_started).nanoseconds * 1e-9 > self.params.command_deadline_s:
+        if due.deadline_passed:
             missing = self.sim.missing()
             self.deadline_misses += 1
             self.get_logger().warning(f"step {self.sim.step_index}: deadline passed; dormant command for "
@@ -269,10 +261,8 @@ class SimulatorNode(LockstepNode):
                              latest_evaluation_index=-1)
         sig.header.stamp, sig.header.frame_id = stamp, self.params.frame_id
         self.step_pub.publish(sig)
-        self._last_publish = self._wall.now()
         if not resend:
-            self._step_started = self._last_publish
-            self._resend_interval_s = RESEND_INTERVAL_S
+            self._step_timer.started(self._wall.now().nanoseconds * 1e-9)
 
     def _on_command(self, msg: ControlCommand) -> None:
         if not self._started or self.done:
@@ -353,7 +343,7 @@ class SimulatorNode(LockstepNode):
         self.get_logger().info(f"mission done: {self.sim.steps} steps; log {path}; deadline misses "
                                f"{self.deadline_misses}; dormant substitutions "
                                f"{self.sim.dormant_substitutions.tolist()}; rejected commands {rejected}")
-        self._step_started = None
+        self._step_timer.stopped()
         self.done = True
 
 
