@@ -213,6 +213,7 @@ def main(argv: list[str] | None = None) -> int:
     workers = 0
     status = 0
     executed = skipped = 0
+    stages: list[dict] = []  # per sweep: runs, executed, wall and worker time (benchmark.json)
     try:
         if not args.serial:
             logging.getLogger("distributed").setLevel(logging.ERROR)
@@ -234,6 +235,8 @@ def main(argv: list[str] | None = None) -> int:
             outcome = sweep.run_sweep(specs, out, client=client, progress=progress)
             executed += outcome.executed
             skipped += outcome.skipped
+            stages.append({"stage": label, "runs": len(outcome.rows), "executed": outcome.executed,
+                           "skipped": outcome.skipped, "wall_s": outcome.wall_s, "worker_s": outcome.worker_s})
             counts = {s: sum(1 for r in outcome.rows if r["status"] == s) for s in sweep.STATUSES}
             print(f"compare.sh: {label}: {len(outcome.rows)} runs ({outcome.skipped} already done), "
                   f"{counts['ok']} ok, {counts['invalid']} invalid, {counts['failed']} failed; "
@@ -344,12 +347,17 @@ def main(argv: list[str] | None = None) -> int:
             sys.stderr.write(f"compare.sh: report.sh exited {proc.returncode}\n")
             status = status or 1
     wall = time.perf_counter() - start
+    # The wall time alone does not compare across days on a shared host (the same run took 35 s
+    # and 72 s here, hours apart): the runs' own times say how fast the machine was meanwhile.
+    worker_s = sum(st["worker_s"] for st in stages)
     bench = {"wall_s": wall, "runs_executed": executed, "runs_skipped": skipped, "workers": workers,
              "scheduler": args.scheduler or ("serial" if args.serial else "LocalCluster"),
-             "argv": sys.argv[1:] if argv is None else list(argv), "cpu_count": os.cpu_count()}
+             "argv": sys.argv[1:] if argv is None else list(argv), "cpu_count": os.cpu_count(),
+             "worker_s": worker_s, "stages": stages}
     (out / "benchmark.json").write_text(json.dumps(bench, indent=1) + "\n", encoding="utf-8")
+    per_run = f", {worker_s / executed:.1f} s a run" if executed else ""
     print(f"compare.sh: whole comparison {wall:.1f} s wall ({executed} runs executed, {skipped} already done, "
-          f"{workers or 1} worker(s))")
+          f"{workers or 1} worker(s)); the runs' own time {worker_s:.1f} s{per_run}")
     return status
 
 

@@ -381,12 +381,16 @@ class SweepOutcome:
         Specs already finished in RESULTS_DIR (not redone).
     wall_s : float
         Wall time of the sweep (s).
+    worker_s : float
+        Sum of the executed runs' own wall times (s): with ``wall_s`` and the worker count,
+        how well the workers were kept busy; per run, how fast the machine was.
     """
 
     rows: list
     executed: int
     skipped: int
     wall_s: float
+    worker_s: float = 0.0
 
 
 def run_sweep(specs: Sequence[RunSpec], results_dir: str | os.PathLike, client=None,
@@ -442,7 +446,11 @@ def run_sweep(specs: Sequence[RunSpec], results_dir: str | os.PathLike, client=N
     if progress is not None and total:
         progress(0, total, None)
 
+    worker_s = 0.0
+
     def finish(row: dict, done: int) -> None:
+        nonlocal worker_s
+        worker_s += float(row.get("wall_s") or 0.0)
         table[row["run_id"]] = row
         write_results(table_path, table.values())
         if progress is not None:
@@ -464,7 +472,8 @@ def run_sweep(specs: Sequence[RunSpec], results_dir: str | os.PathLike, client=N
                 row.update(status="failed", error=_one_line(f"{type(err).__name__}: {err}"))
             finish(row, done)
     rows = [table[run_id] for run_id in unique]
-    return SweepOutcome(rows=rows, executed=total, skipped=skipped, wall_s=time.perf_counter() - start)
+    return SweepOutcome(rows=rows, executed=total, skipped=skipped, wall_s=time.perf_counter() - start,
+                        worker_s=worker_s)
 
 
 def _finished(root: pathlib.Path, row: Mapping) -> bool:

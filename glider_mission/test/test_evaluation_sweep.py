@@ -400,6 +400,13 @@ def test_quick_comparison_serial_end_to_end(tmp_path, capsys):
                for r in mpc_rows)
     assert {r.variant for r in rows if r.controller == "enhanced_dmpc" and r.study == "comparison"} == {"paper"}
     assert (out / "summary.csv").is_file() and (out / "benchmark.json").is_file()
+    bench = json.loads((out / "benchmark.json").read_text())
+    assert [st["stage"] for st in bench["stages"]] == ["tuning", "evaluation"]
+    ran = [r for r in rows if r.status in ("ok", "invalid")]
+    assert sum(st["executed"] for st in bench["stages"]) == bench["runs_executed"] == len(ran)
+    # The worker time is the runs' own wall times, each of them no more than the whole.
+    assert bench["worker_s"] == pytest.approx(sum(r.wall_s for r in ran))
+    assert 0 < bench["worker_s"] <= bench["wall_s"]
     # A rerun does nothing new.
     assert compare_main(argv) == 0
     assert "(0 runs executed" in capsys.readouterr().out
