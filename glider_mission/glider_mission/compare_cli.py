@@ -350,14 +350,20 @@ def main(argv: list[str] | None = None) -> int:
     # The wall time alone does not compare across days on a shared host (the same run took 35 s
     # and 72 s here, hours apart): the runs' own times say how fast the machine was meanwhile.
     worker_s = sum(st["worker_s"] for st in stages)
+    # After resumes, the plan's runs were flown by several invocations: their own times, summed
+    # over the plan, are what the whole comparison costs in run time (not a measured wall time).
+    plan_worker_s = sum(r.wall_s for r in rows if r.wall_s is not None)
     bench = {"wall_s": wall, "runs_executed": executed, "runs_skipped": skipped, "workers": workers,
              "scheduler": args.scheduler or ("serial" if args.serial else "LocalCluster"),
              "argv": sys.argv[1:] if argv is None else list(argv), "cpu_count": os.cpu_count(),
-             "worker_s": worker_s, "stages": stages}
+             "worker_s": worker_s, "stages": stages, "plan_runs": len(rows), "plan_worker_s": plan_worker_s}
     (out / "benchmark.json").write_text(json.dumps(bench, indent=1) + "\n", encoding="utf-8")
     per_run = f", {worker_s / executed:.1f} s a run" if executed else ""
     print(f"compare.sh: whole comparison {wall:.1f} s wall ({executed} runs executed, {skipped} already done, "
           f"{workers or 1} worker(s)); the runs' own time {worker_s:.1f} s{per_run}")
+    if skipped:
+        print(f"compare.sh: (with the {skipped} runs done before: the plan's {len(rows)} runs took {plan_worker_s:.1f} s "
+              f"of run time in all, whenever they ran)")
     return status
 
 

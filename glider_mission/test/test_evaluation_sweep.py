@@ -407,9 +407,12 @@ def test_quick_comparison_serial_end_to_end(tmp_path, capsys):
     # The worker time is the runs' own wall times, each of them no more than the whole.
     assert bench["worker_s"] == pytest.approx(sum(r.wall_s for r in ran))
     assert 0 < bench["worker_s"] <= bench["wall_s"]
-    # A rerun does nothing new.
+    assert bench["plan_runs"] == len(rows) and bench["plan_worker_s"] == pytest.approx(bench["worker_s"])
+    # A rerun does nothing new; what the plan's runs cost stays known.
     assert compare_main(argv) == 0
     assert "(0 runs executed" in capsys.readouterr().out
+    again = json.loads((out / "benchmark.json").read_text())
+    assert again["worker_s"] == 0.0 and again["plan_worker_s"] == pytest.approx(bench["worker_s"])
     # --no-paper-baselines plans the tuned rows only: the paper rows stay in results.csv,
     # out of the current plan (and so out of the summary and the report).
     assert compare_main(argv + ["--no-paper-baselines"]) == 0
