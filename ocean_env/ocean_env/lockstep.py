@@ -111,7 +111,7 @@ class StepPairing(Generic[Current, Previous]):
         while True:
             k = self.next_step
             current = self._current.get(k)
-            needs_previous = k > self._first_step or (self.resync is Resync.FIRST_COMPLETE and k > 0)
+            needs_previous = self._needs_previous(k)
             have_previous = (k - 1) in self._previous
             if current is None or (needs_previous and not have_previous):
                 if not self._gone(k, current is not None, have_previous or not needs_previous):
@@ -128,7 +128,7 @@ class StepPairing(Generic[Current, Previous]):
     def waiting_for(self) -> tuple[bool, bool]:
         """(current missing, previous batch missing) for ``next_step``: a stall diagnostic."""
         k = self.next_step
-        needs_previous = k > self._first_step or (self.resync is Resync.FIRST_COMPLETE and k > 0)
+        needs_previous = self._needs_previous(k)
         return k not in self._current, needs_previous and (k - 1) not in self._previous
 
     def held(self) -> tuple[list[int], list[int]]:
@@ -136,6 +136,11 @@ class StepPairing(Generic[Current, Previous]):
         return sorted(self._current), sorted(self._previous)
 
     # ------------------------------------------------------------------ rules
+    def _needs_previous(self, k: int) -> bool:
+        """Step k runs with batch k - 1: every step after the first of this synchronisation,
+        and for FIRST_COMPLETE every step after step 0 (its first step resumes from it)."""
+        return k > self._first_step or (self.resync is Resync.FIRST_COMPLETE and k > 0)
+
     def _gone(self, k: int, have_current: bool, have_previous: bool) -> bool:
         """Has a stream moved past what step k misses? Each arrives in order, so a later
         message on the missing stream means the missing one will never come."""
