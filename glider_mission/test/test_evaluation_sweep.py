@@ -7,6 +7,7 @@ import itertools
 import json
 import math
 import pathlib
+import signal
 import subprocess
 import sys
 
@@ -34,6 +35,16 @@ def _scenario(**controller):
         else:
             mapping["controller"][section].update(values)
     return scenario_from_mapping(mapping)
+
+
+@pytest.fixture(autouse=True)
+def _keep_pytest_signal_handlers():
+    """compare_main installs SIGINT/SIGTERM -> KeyboardInterrupt for good, as a command must;
+    in this process that would outlive the test and change how the rest of the suite stops."""
+    saved = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+    yield
+    for sig, handler in saved.items():
+        signal.signal(sig, handler)
 
 
 # --------------------------------------------------------------------------- wiring
@@ -385,6 +396,7 @@ def test_quick_comparison_serial_end_to_end(tmp_path, capsys):
     text = capsys.readouterr().out
     assert "whole comparison" in text
     rows = aggregate.load_results(out)
+    assert not [(r.run_id, r.error) for r in rows if r.status == "failed"]
     studies = {r.study for r in rows}
     assert studies == {"tuning", "comparison", "ablation"}
     assert {r.status for r in rows if r.study == "tuning" and r.controller == "adrc"} == {"ok", "invalid"}
@@ -403,11 +415,14 @@ def test_quick_comparison_serial_end_to_end(tmp_path, capsys):
     bench = json.loads((out / "benchmark.json").read_text())
     assert [st["stage"] for st in bench["stages"]] == ["tuning", "evaluation"]
     ran = [r for r in rows if r.status in ("ok", "invalid")]
-    assert sum(st["executed"] for st in bench["stages"]) == bench["runs_executed"] == len(ran)
+    # This block failed once in a full-suite run (2026-12-17) and never alone: say what was seen.
+    seen = (f"benchmark.json {bench}; rows not ok/invalid: "
+            f"{[(r.run_id, r.status, r.error) for r in rows if r not in ran]}")
+    assert sum(st["executed"] for st in bench["stages"]) == bench["runs_executed"] == len(ran), seen
     # The worker time is the runs' own wall times, each of them no more than the whole.
-    assert bench["worker_s"] == pytest.approx(sum(r.wall_s for r in ran))
-    assert 0 < bench["worker_s"] <= bench["wall_s"]
-    assert bench["plan_runs"] == len(rows) and bench["plan_worker_s"] == pytest.approx(bench["worker_s"])
+    assert bench["worker_s"] == pytest.approx(sum(r.wall_s for r in ran)), seen
+    assert 0 < bench["worker_s"] <= bench["wall_s"], seen
+    assert bench["plan_runs"] == len(rows) and bench["plan_worker_s"] == pytest.approx(bench["worker_s"]), seen
     # A rerun does nothing new; what the plan's runs cost stays known.
     assert compare_main(argv) == 0
     assert "(0 runs executed" in capsys.readouterr().out
