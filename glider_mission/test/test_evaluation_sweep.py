@@ -415,9 +415,9 @@ def test_quick_comparison_serial_end_to_end(tmp_path, capsys):
     bench = json.loads((out / "benchmark.json").read_text())
     assert [st["stage"] for st in bench["stages"]] == ["tuning", "evaluation"]
     ran = [r for r in rows if r.status in ("ok", "invalid")]
-    # This block failed once in a full-suite run (2026-12-17) and never alone: say what was seen.
-    seen = (f"benchmark.json {bench}; rows not ok/invalid: "
-            f"{[(r.run_id, r.status, r.error) for r in rows if r not in ran]}")
+    # This block failed once in a full-suite run (2026-12-17) and never alone: say what was seen
+    # (failed rows, the other suspect, are reported by the check after load_results above).
+    seen = f"benchmark.json {bench}"
     assert sum(st["executed"] for st in bench["stages"]) == bench["runs_executed"] == len(ran), seen
     # The worker time is the runs' own wall times, each of them no more than the whole.
     assert bench["worker_s"] == pytest.approx(sum(r.wall_s for r in ran)), seen
