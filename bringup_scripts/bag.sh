@@ -8,4 +8,4 @@
 set -euo pipefail
 # shellcheck disable=SC1091
 . "$(dirname "${BASH_SOURCE[0]}")/lib/exec_module.sh"
-exec_module bag.sh glider_mission.bag.cli "$@"
+exec_module bag.sh glider_bag.cli "$@"

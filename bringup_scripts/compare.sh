@@ -5,4 +5,4 @@
 set -euo pipefail
 # shellcheck disable=SC1091
 . "$(dirname "${BASH_SOURCE[0]}")/lib/exec_module.sh"
-exec_module compare.sh glider_mission.compare_cli "$@"
+exec_module compare.sh glider_eval.compare_cli "$@"

@@ -7,4 +7,4 @@
 set -euo pipefail
 # shellcheck disable=SC1091
 . "$(dirname "${BASH_SOURCE[0]}")/lib/exec_module.sh"
-exec_module replay.sh glider_mission.ros.replay "$@"
+exec_module replay.sh glider_bag.ros.replay "$@"

@@ -6,4 +6,4 @@
 set -euo pipefail
 # shellcheck disable=SC1091
 . "$(dirname "${BASH_SOURCE[0]}")/lib/exec_module.sh"
-exec_module report.sh glider_mission.report_cli "$@"
+exec_module report.sh glider_eval.report_cli "$@"

@@ -8,4 +8,4 @@
 set -euo pipefail
 # shellcheck disable=SC1091
 . "$(dirname "${BASH_SOURCE[0]}")/lib/exec_module.sh"
-exec_module topic.sh glider_mission.ros.topic_tool "$@"
+exec_module topic.sh glider_bag.ros.topic_tool "$@"

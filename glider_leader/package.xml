@@ -7,9 +7,11 @@
   <maintainer email="maintainers@glider-formation-dmpc.invalid">Glider formation DMPC maintainers</maintainer>
   <license>Apache-2.0</license>
 
-  <exec_depend>glider_msgs</exec_depend>
-  <exec_depend>ocean_env</exec_depend>
   <exec_depend>glider_dmpc</exec_depend>
+  <exec_depend>glider_msgs</exec_depend>
+  <exec_depend>glider_ros</exec_depend>
+  <exec_depend>ocean_env</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <!-- numpy, scipy, osqp, gsw, pyyaml come pinned from requirements.txt (pip), not from rosdep. -->
 

@@ -14,12 +14,11 @@ setup(
     zip_safe=True,
     maintainer='Glider formation DMPC maintainers',
     maintainer_email='maintainers@glider-formation-dmpc.invalid',
-    description='Mission engine (scenario, ocean, plant, controllers, comms, leader), run records and the '
-                'Table 4 metrics of Lu et al., 2026.',
+    description='Mission engine (scenario, ocean, plant, controllers, comms, leader), comms channel node, run '
+                'records, the launcher and the mission command lines.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'recorder_node = glider_mission.recorder_node:main',
             'comms_node = glider_mission.comms_node:main',
         ],
     },

@@ -8,8 +8,11 @@
   <license>Apache-2.0</license>
 
   <exec_depend>glider_msgs</exec_depend>
+  <exec_depend>glider_ros</exec_depend>
   <exec_depend>ocean_env</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
   <!-- numpy, scipy, osqp, gsw, pyyaml come pinned from requirements.txt (pip), not from rosdep. -->
 
   <test_depend>python3-pytest</test_depend>

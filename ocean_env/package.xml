@@ -7,10 +7,10 @@
   <maintainer email="maintainers@glider-formation-dmpc.invalid">Glider formation DMPC maintainers</maintainer>
   <license>Apache-2.0</license>
 
-  <exec_depend>rclpy</exec_depend>
   <!-- numpy, scipy, osqp, gsw, pyyaml come pinned from requirements.txt (pip), not from rosdep. -->
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>glider_msgs</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

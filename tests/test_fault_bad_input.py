@@ -11,7 +11,7 @@
 - Runtime parameter changes on a running node (recorder_node as a process, rcl_interfaces
   SetParameters from this process): out of range, NaN, inf, wrong type, read-only: each refused
   with a reason, the value kept, the node still running and exiting 0 on SIGINT. NaN/inf into a
-  double without a range (which rclpy would accept) is refused by ocean_env.ros.params' guard.
+  double without a range (which rclpy would accept) is refused by glider_ros.ros.params' guard.
 - A forged PredictedTrajectory with NaN in a controller's inbox (a controller node as a process,
   fed a fix and the inbox from this process): the controller must refuse it, keep running and
   publish a finite command (it logs and counts the refusal and uses the held prediction).
@@ -150,8 +150,8 @@ def test_bad_scenario_run_mission(name, tmp_path, own_domain_env):
 @pytest.mark.fault
 @pytest.mark.system
 def test_replay_of_bad_bags(tmp_path, own_domain_env):
-    from glider_mission.bag.schema import message_definition
-    from glider_mission.bag.writer import BagWriter, offered_qos_profiles_yaml, qos_profile_dict
+    from glider_bag.schema import message_definition
+    from glider_bag.writer import BagWriter, offered_qos_profiles_yaml, qos_profile_dict
     from rclpy.serialization import serialize_message
     from std_msgs.msg import String
 
@@ -190,11 +190,11 @@ def test_replay_of_bad_bags(tmp_path, own_domain_env):
 # -- runtime parameter changes on a running node ----------------------------------------------------
 
 def test_non_finite_guard_in_process():
-    """ocean_env.ros.params refuses NaN/inf into a double rclpy would accept (no range declared)."""
+    """glider_ros.ros.params refuses NaN/inf into a double rclpy would accept (no range declared)."""
     import rclpy
     from rclpy.parameter import Parameter
 
-    from ocean_env.ros.params import check_unknown_parameters
+    from glider_ros.ros.params import check_unknown_parameters
 
     context = rclpy.Context()
     rclpy.init(context=context)
@@ -222,7 +222,7 @@ def test_runtime_parameter_changes_are_refused_and_the_node_keeps_running(tmp_pa
     from rcl_interfaces.srv import GetParameters, SetParameters
 
     bag = tmp_path / "bag"
-    proc = subprocess.Popen([sys.executable, "-P", "-m", "glider_mission.recorder_node", "--ros-args", "-p",
+    proc = subprocess.Popen([sys.executable, "-P", "-m", "glider_bag.recorder_node", "--ros-args", "-p",
                              f"output_dir:={bag}"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                             env=own_domain_env, start_new_session=True)
     context = rclpy.Context()
@@ -298,7 +298,7 @@ def test_nan_trajectory_in_the_inbox_is_rejected_not_propagated(tmp_path, own_do
     from glider_msgs.msg import ControlCommand, InboxBatch, NavigationFix, PredictedTrajectory
 
     from glider_dmpc.mission_file import controller_mission_mapping, dump_controller_mission
-    from ocean_env.ros import qos
+    from glider_ros.ros import qos
     from ocean_env.scenario import load_scenario
 
     scenario = load_scenario(REPO / "ocean_env" / "ocean_env" / "scenarios" / "default.yaml")

@@ -55,7 +55,7 @@ def _expected_nodes(gliders):
 def test_two_missions_on_two_domains_do_not_see_each_other(ros_env, tmp_path):
     from ros_domains import own_domain
 
-    from glider_mission.bag.reader import bag_info
+    from glider_bag.reader import bag_info
     from glider_mission.engine import run_mission
     from ocean_env.scenario import load_scenario
 

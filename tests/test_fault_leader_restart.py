@@ -66,7 +66,7 @@ def test_killed_leader_keeps_the_fleet_leader_and_a_restarted_one_continues(own_
     assert "the leader evaluator is alive again" in comms_log, comms_log[-2000:]
     assert "restarted at step" in restart_log and "continuing after it" in restart_log, restart_log[-2000:]
 
-    from glider_mission.bag.reader import iter_messages
+    from glider_bag.reader import iter_messages
 
     announcements = [m.decoded for m in iter_messages(out / "bag", topics=["/leader/announcement"], decode=True)]
     indices = [int(a.evaluation_index) for a in announcements]

@@ -47,7 +47,7 @@ def generate(duration_s: float, steps_per_s: float, out_json: str, match_timeout
     from rclpy.serialization import serialize_message
     from rosgraph_msgs.msg import Clock
 
-    from ocean_env.ros import qos
+    from glider_ros.ros import qos
 
     rclpy.init()
     node = rclpy.create_node("load_generator", start_parameter_services=False)
@@ -147,7 +147,7 @@ def run_load(tmp_path: pathlib.Path, env: dict, duration_s: float, steps_per_s: 
     params.write_text(json.dumps({"/**/recorder": {"ros__parameters": {
         "output_dir": str(bag), "topic_discovery_period_s": 0.2, "flush_period_s": 1.0}}}))
     rec_log = open(tmp_path / "recorder.log", "w")  # noqa: SIM115 - closed in the finally
-    recorder = subprocess.Popen([sys.executable, "-P", "-m", "glider_mission.recorder_node", "--ros-args",
+    recorder = subprocess.Popen([sys.executable, "-P", "-m", "glider_bag.recorder_node", "--ros-args",
                                  "--params-file", str(params)], stdout=rec_log, stderr=subprocess.STDOUT,
                                 env=env, start_new_session=True)
     gen = None
@@ -185,7 +185,7 @@ def check_bag(result: dict, *, expect_no_loss: bool) -> dict:
     import yaml
     from mcap.reader import make_reader
 
-    from glider_mission.bag.reader import bag_info
+    from glider_bag.reader import bag_info
 
     bag = result["bag"]
     sent = result["gen"]["sent"]

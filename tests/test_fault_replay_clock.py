@@ -36,8 +36,8 @@ from glider_msgs.msg import GliderState
 from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 
-from glider_mission.bag.schema import message_definition
-from glider_mission.bag.writer import BagWriter, offered_qos_profiles_yaml, qos_profile_dict
+from glider_bag.schema import message_definition
+from glider_bag.writer import BagWriter, offered_qos_profiles_yaml, qos_profile_dict
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 REPLAY_SH = REPO / "bringup_scripts" / "replay.sh"
@@ -82,7 +82,7 @@ class SimTimeListener:
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.parameter import Parameter
 
-        from ocean_env.ros import qos
+        from glider_ros.ros import qos
 
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=domain)
@@ -227,7 +227,7 @@ def test_gap_is_skipped_with_skip_empty_and_a_long_wait_is_announced(tmp_path, o
 
 
 def test_clock_watch_counts_in_process():
-    from glider_mission.ros.replay import ClockWatch
+    from glider_bag.ros.replay import ClockWatch
 
     lines = []
     w = ClockWatch(5 * S, warn=lines.append)

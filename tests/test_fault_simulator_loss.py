@@ -90,7 +90,7 @@ def test_sigkill_of_the_simulator_ends_the_mission_with_a_clear_message(own_doma
         kill_mission(out, launcher)
     assert launcher.returncode == 1
     assert "the simulator exited with status -9" in stderr, stderr
-    from glider_mission.bag.reader import bag_info
+    from glider_bag.reader import bag_info
 
     info = bag_info(out / "bag")
     assert not info.problems and not info.truncated, info.problems

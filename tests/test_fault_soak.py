@@ -13,7 +13,7 @@ import subprocess
 import pytest
 from testing_helpers import REPO, process_alive, stale_new_segments
 
-from glider_mission import shm_cleanup
+from glider_ros import shm_cleanup
 
 RUNS = 20
 
@@ -42,7 +42,7 @@ def test_twenty_missions_back_to_back_leave_nothing_behind(own_domain_env, tmp_p
                                 env=own_domain_env, capture_output=True, text=True, timeout=240)
         assert result.returncode == 0, f"run {run}: {result.stdout[-2000:]}{result.stderr[-2000:]}"
         summaries.append(json.loads(result.stdout.strip().splitlines()[-1]))
-        from glider_mission.bag.reader import bag_info
+        from glider_bag.reader import bag_info
 
         stats = json.loads(bag_info(out / "bag").custom_data["recorder_stats"])
         recorder_rss_kib.append(int(stats["max_rss_kib"]))

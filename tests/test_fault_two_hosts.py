@@ -187,7 +187,7 @@ def _domain_octet(env: dict[str, str]) -> int:
 
 
 def test_two_hosts_fly_the_in_process_engine_trajectories(own_domain_env, tmp_path):
-    from glider_mission.bag.reader import bag_info
+    from glider_bag.reader import bag_info
     from glider_mission.engine import run_mission
 
     steps = 200
@@ -265,8 +265,8 @@ def _long_partition(own_domain_env, tmp_path, controller_command=None, down_s: f
     (resynchronised from the transient-local history), the mission completes and the formation
     error comes back to the reference's."""
     from glider_mission.engine import run_mission
-    from glider_mission.metrics import default_tolerance_m, formation_error_m
-    from glider_mission.series import series_from_arrays, series_from_simulator_log
+    from glider_metrics.metrics import default_tolerance_m, formation_error_m
+    from glider_metrics.series import series_from_arrays, series_from_simulator_log
 
     steps, cut_at = 1200, 100
     scenario, out = _scenario(tmp_path, loss=0.0, start_x_m=0.0)
@@ -364,7 +364,7 @@ def lossy_link_env(env: dict[str, str]) -> dict[str, str]:
 
 
 def _step_indexes(bag: pathlib.Path, topics: list[str]) -> dict[str, list[int]]:
-    from glider_mission.bag.reader import iter_messages
+    from glider_bag.reader import iter_messages
 
     found: dict[str, list[int]] = {t: [] for t in topics}
     for m in iter_messages(bag, topics=topics, decode=True):
@@ -382,8 +382,8 @@ def test_random_packet_loss_between_the_hosts(own_domain_env, tmp_path, loss_per
     recorded exactly once per step), what reached the comms channel and the recorder from the
     other host measured, trajectories and formation error against the in-process engine."""
     from glider_mission.engine import run_mission
-    from glider_mission.metrics import formation_error_m
-    from glider_mission.series import series_from_arrays, series_from_simulator_log
+    from glider_metrics.metrics import formation_error_m
+    from glider_metrics.series import series_from_arrays, series_from_simulator_log
 
     steps, gliders = 100, 3
     scenario, out = _scenario(tmp_path)
@@ -409,7 +409,7 @@ def test_random_packet_loss_between_the_hosts(own_domain_env, tmp_path, loss_per
     indexes = _step_indexes(out / "bag", per_step + from_b)
     err = formation_error_m(series_from_simulator_log(log, scenario))
     ref_err = formation_error_m(series_from_arrays(ref.arrays, scenario))
-    from glider_mission.bag.reader import bag_info
+    from glider_bag.reader import bag_info
 
     stats = json.loads(bag_info(out / "bag").custom_data["recorder_stats"])
     figures = {

@@ -1,6 +1,6 @@
 """Before a node leaves, its reliable writers get the readers' acknowledgements (bounded).
 
-``ocean_env.ros.lifecycle.wait_for_acknowledgements``: with a live reader it returns True at
+``glider_ros.ros.lifecycle.wait_for_acknowledgements``: with a live reader it returns True at
 once; with a reader whose process is stopped (SIGSTOP: matched, but never acknowledging) it
 gives up at its limit and says so.
 """
@@ -17,7 +17,7 @@ import rclpy
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 
-from ocean_env.ros.lifecycle import wait_for_acknowledgements
+from glider_ros.ros.lifecycle import wait_for_acknowledgements
 
 QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50, reliability=ReliabilityPolicy.RELIABLE,
                  durability=DurabilityPolicy.VOLATILE)

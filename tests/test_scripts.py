@@ -86,7 +86,7 @@ def test_run_mission_flies_over_dds_and_matches_the_inprocess_engine(own_domain_
     assert summary["max_abs_difference_vs_inprocess"] <= 1e-9
     assert (out / "scenario.yaml").is_file() and (out / "simulator_log.npz").is_file()
     # Every run is recorded: the bag holds every step of every lockstep stream and every message's fate.
-    from glider_mission.bag.reader import bag_info
+    from glider_bag.reader import bag_info
 
     counts = bag_info(out / "bag").topic_counts
     for g in (1, 2, 3):

@@ -14,7 +14,7 @@ import subprocess
 import pytest
 from testing_helpers import REPO, kill_mission, mission_progress, process_alive, stale_new_segments, wait_for
 
-from glider_mission.shm_cleanup import fastdds_entries, remove_stale_segments
+from glider_ros.shm_cleanup import fastdds_entries, remove_stale_segments
 
 RUN_MISSION = REPO / "bringup_scripts" / "run_mission.sh"
 
@@ -61,7 +61,7 @@ def test_sigkill_of_the_launcher_leaves_no_node_running_and_the_bag_closed(own_d
     finally:
         kill_mission(out, launcher)
     # The recorder got SIGTERM (parent-death signal) and closed the bag as on Ctrl-C.
-    from glider_mission.bag.reader import bag_info
+    from glider_bag.reader import bag_info
 
     assert (out / "bag" / "metadata.yaml").is_file()
     info = bag_info(out / "bag")

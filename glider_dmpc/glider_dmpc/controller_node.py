@@ -33,11 +33,11 @@ from glider_dmpc.controller import OwnFix, SharedTrajectory
 from glider_dmpc.mission_file import load_controller_mission
 from glider_msgs.msg import (ControlCommand, GliderReport, InboxBatch, LockstepSignal, NavigationFix,
                              PredictedTrajectory)
-from ocean_env.lockstep import Resync, StepPairing
-from ocean_env.ros import qos, topics
-from ocean_env.ros.lifecycle import LockstepNode, run_nodes
-from ocean_env.ros.params import check_unknown_parameters
-from ocean_env.run_environment import FAULT_STOP_ENV, fault_stop_step
+from glider_ros.lockstep import Resync, StepPairing
+from glider_ros.ros import qos, topics
+from glider_ros.ros.lifecycle import LockstepNode, run_nodes
+from glider_ros.ros.params import check_unknown_parameters
+from glider_ros.run_environment import FAULT_STOP_ENV, fault_stop_step
 
 CONTROLLER_CODES = {"enhanced_dmpc": ControlCommand.CONTROLLER_ENHANCED_DMPC,
                     "conventional_mpc": ControlCommand.CONTROLLER_CONVENTIONAL_MPC,
@@ -136,7 +136,7 @@ class ControllerNode(LockstepNode):
         self._try_step()
 
     def _try_step(self) -> None:
-        # The pairing (ocean_env.lockstep, rule NEWEST_CURRENT) decides which steps can run: at a
+        # The pairing (glider_ros.lockstep, rule NEWEST_CURRENT) decides which steps can run: at a
         # normal start from step 0; after a restart mid-mission from the oldest fix the
         # transient-local history replays (its commands for past steps are rejected by the
         # simulator as stale, and counted), and from the newest fix when the replayed histories

@@ -23,11 +23,11 @@ from rclpy.clock import Clock, ClockType
 from glider_leader.election import GliderReport, LeaderConfig
 from glider_leader.evaluator import Evaluator, ReportMessage, launch_reports
 from glider_msgs.msg import EvaluatorInbox, LeaderAnnouncement, LeaderCandidateScore, LockstepSignal
-from ocean_env.lockstep import Resync, StepPairing
-from ocean_env.ros import qos, topics
-from ocean_env.ros.lifecycle import LockstepNode, run_nodes
-from ocean_env.ros.params import check_unknown_parameters
-from ocean_env.ros.sim_time import stamp_of
+from glider_ros.lockstep import Resync, StepPairing
+from glider_ros.ros import qos, topics
+from glider_ros.ros.lifecycle import LockstepNode, run_nodes
+from glider_ros.ros.params import check_unknown_parameters
+from glider_ros.ros.sim_time import stamp_of
 from ocean_env.scenario import ScenarioError, load_scenario
 
 
@@ -127,7 +127,7 @@ class LeaderNode(LockstepNode):
 
     def _resume(self, k0: int, inbox: EvaluatorInbox) -> None:
         """After a restart mid-mission (docs/ros.md, "Dead nodes, restarts"): the pairing
-        (ocean_env.lockstep, rule FIRST_COMPLETE) starts at the first step whose inbox k0 - 1 is
+        (glider_ros.lockstep, rule FIRST_COMPLETE) starts at the first step whose inbox k0 - 1 is
         held; resume from the announcement that inbox says the fleet holds."""
         relayed = list(inbox.relayed_announcements)
         # Never resume backwards: after a resync this incarnation may already have evaluated

@@ -28,10 +28,10 @@ from glider_mission.channel import ChannelRouter, step_ready
 from glider_msgs.msg import (CommsEvent, EvaluatorInbox, GliderReport, GliderState, InboxBatch, LeaderAnnouncement,
                              LockstepSignal, PredictedTrajectory)
 from ocean_env.comms import MessageKind
-from ocean_env.ros import qos, topics
-from ocean_env.ros.lifecycle import liveliness_transition, LockstepNode, run_nodes
-from ocean_env.ros.params import check_unknown_parameters
-from ocean_env.ros.sim_time import stamp_of
+from glider_ros.ros import qos, topics
+from glider_ros.ros.lifecycle import liveliness_transition, LockstepNode, run_nodes
+from glider_ros.ros.params import check_unknown_parameters
+from glider_ros.ros.sim_time import stamp_of
 from ocean_env.scenario import ScenarioError, load_scenario
 
 _KIND_TOPIC = {MessageKind.TRAJECTORY: topics.PREDICTED_TRAJECTORY, MessageKind.REPORT: topics.REPORT}

@@ -26,7 +26,7 @@ import numpy as np
 
 from glider_mission.cli import Parser, int_at_least, resolve_scenario
 from glider_mission.signals import interrupt_on_sigint_and_sigterm
-from ocean_env.run_environment import LEASE_ENV, LEASE_RANGE_S, fault_stop_step, lease_from_environment
+from glider_ros.run_environment import LEASE_ENV, LEASE_RANGE_S, fault_stop_step, lease_from_environment
 
 CONTROLLER_CHOICES = ("dmpc", "mpc", "adrc")
 STATE_COLUMNS = ("state/x_m", "state/y_m", "state/heading_rad", "state/speed_mps", "state/depth_m",
@@ -248,7 +248,7 @@ def main(argv: list[str] | None = None) -> int:
         sys.stderr.write(f"run_mission.sh: {profile_error}\n")
         return 2
     if args.liveliness_lease_s is not None:
-        # Every node of the run reads it (ocean_env.run_environment): they must all offer and ask the same.
+        # Every node of the run reads it (glider_ros.run_environment): they must all offer and ask the same.
         os.environ[LEASE_ENV] = repr(args.liveliness_lease_s)
     try:
         lease_from_environment()
@@ -313,7 +313,7 @@ def main(argv: list[str] | None = None) -> int:
     interrupt_on_sigint_and_sigterm()
     procs: dict[str, subprocess.Popen] = {}
     recorder: dict[str, subprocess.Popen] = {}
-    from glider_mission.shm_cleanup import fastdds_entries, remove_stale_segments
+    from glider_ros.shm_cleanup import fastdds_entries, remove_stale_segments
 
     shm_before = fastdds_entries()
     # Each node's log line reaches its file at once: a node killed with SIGKILL (or the
@@ -329,7 +329,7 @@ def main(argv: list[str] | None = None) -> int:
             params.write_text(_recorder_params(scenario, bag_dir), encoding="utf-8")
             log = open(out / "logs" / "recorder.log", "wb")
             recorder["recorder"] = subprocess.Popen(
-                [sys.executable, "-m", "glider_mission.recorder_node", "--ros-args", "--params-file", str(params)],
+                [sys.executable, "-m", "glider_bag.recorder_node", "--ros-args", "--params-file", str(params)],
                 stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
                 preexec_fn=_die_with_launcher(os.getpid()))
             log.close()
@@ -391,9 +391,9 @@ def main(argv: list[str] | None = None) -> int:
     with np.load(log_path) as data:
         sim_log = {k: data[k] for k in data.files}
     substituted = int(sim_log["control/dormant_substituted"].sum())
-    from glider_mission.metrics import PAPER_TABLE4, indicators
+    from glider_metrics.metrics import PAPER_TABLE4, indicators
     from glider_mission.run_inprocess import print_indicator_table
-    from glider_mission.series import series_from_simulator_log
+    from glider_metrics.series import series_from_simulator_log
 
     ind_json = indicators(series_from_simulator_log(sim_log, scenario)).to_json_dict()
     progress = _read_json(out / "progress.json") or {}
@@ -410,7 +410,7 @@ def main(argv: list[str] | None = None) -> int:
           f"{summary['deadline_misses']}; dormant substitutions {substituted}; log {log_path}")
     print_indicator_table(ind_json, PAPER_TABLE4.get(controller))
     if recorder:
-        from glider_mission.bag.reader import bag_info
+        from glider_bag.reader import bag_info
 
         info = bag_info(bag_dir)
         summary["bag"] = str(bag_dir)

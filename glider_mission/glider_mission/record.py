@@ -179,7 +179,8 @@ def package_versions() -> dict:
 
     out = {}
     for dist in ("numpy", "scipy", "osqp", "daqp", "numba", "gsw", "mcap", "glider_mission", "glider_dmpc",
-                 "glider_plant", "ocean_env", "glider_leader"):
+                 "glider_plant", "ocean_env", "glider_leader", "glider_ros", "glider_metrics", "glider_bag",
+                 "glider_eval"):
         try:
             out[dist] = metadata.version(dist)
         except metadata.PackageNotFoundError:

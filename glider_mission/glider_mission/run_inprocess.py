@@ -55,8 +55,8 @@ def main(argv: list[str] | None = None) -> int:
         sys.stderr.write(f"run_inprocess.sh: scenario error: {err}\n")
         return 2
     from glider_mission.engine import ProgressBar, run_mission, scenario_for_run
-    from glider_mission.metrics import PAPER_TABLE4, indicators
-    from glider_mission.series import series_from_arrays
+    from glider_metrics.metrics import PAPER_TABLE4, indicators
+    from glider_metrics.series import series_from_arrays
     from glider_mission.record import RecordError, write_record
 
     try:

@@ -17,7 +17,7 @@ import sys
 
 MODULES = {"simulator": "glider_plant.simulator_node", "controller": "glider_dmpc.controller_node",
            "leader": "glider_leader.leader_node", "comms": "glider_mission.comms_node",
-           "recorder": "glider_mission.recorder_node"}
+           "recorder": "glider_bag.recorder_node"}
 
 
 def main(argv: list[str] | None = None) -> int:

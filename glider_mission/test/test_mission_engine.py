@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from glider_mission import metrics
+from glider_metrics import metrics
 from glider_mission.engine import run_mission, scenario_for_run
 from glider_mission.record import COMMS_DTYPE, read_record, record_digest, write_record, evaluations_json
-from glider_mission.series import series_from_arrays
+from glider_metrics.series import series_from_arrays
 from ocean_env.comms import DropReason, MessageKind
 from ocean_env.scenario import default_scenario_path, load_scenario, scenario_from_mapping
 

@@ -31,16 +31,16 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 
 from glider_msgs.msg import ControlCommand, GliderState, LeaderAnnouncement, LockstepSignal, NavigationFix
 from glider_plant.simulator import FleetSimulator, OfferedCommand, leader_series, write_progress
-from ocean_env.lockstep import StepTimer
-from ocean_env.ros import qos, topics
-from ocean_env.ros.lifecycle import liveliness_transition, LockstepNode, run_nodes
-from ocean_env.ros.params import check_unknown_parameters
-from ocean_env.ros.sim_time import stamp_of
+from glider_ros.lockstep import StepTimer
+from glider_ros.ros import qos, topics
+from glider_ros.ros.lifecycle import liveliness_transition, LockstepNode, run_nodes
+from glider_ros.ros.params import check_unknown_parameters
+from glider_ros.ros.sim_time import stamp_of
 from ocean_env.scenario import ScenarioError, load_scenario
 from ocean_env.silent_zones import in_any_zone
 
 RESEND_INTERVAL_S = 1.0  # wall-clock time after which an unanswered step's messages are sent again
-RESEND_MAX_INTERVAL_S = 8.0  # ... doubling after each re-send of the same step up to this (ocean_env.lockstep)
+RESEND_MAX_INTERVAL_S = 8.0  # ... doubling after each re-send of the same step up to this (glider_ros.lockstep)
 
 
 @dataclass(frozen=True)

@@ -8,7 +8,8 @@ import subprocess
 import pytest
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
-PYTHON_PACKAGES = ("ocean_env", "glider_plant", "glider_dmpc", "glider_leader", "glider_mission")
+PYTHON_PACKAGES = ("ocean_env", "glider_ros", "glider_plant", "glider_dmpc", "glider_leader", "glider_metrics",
+                   "glider_bag", "glider_mission", "glider_eval")
 ALL_PACKAGES = ("glider_msgs",) + PYTHON_PACKAGES
 
 
@@ -84,7 +85,7 @@ def process_alive(pid: int) -> bool:
 
 def stale_new_segments(before: set[str]) -> list[str]:
     """Fast DDS lock files that appeared since ``before`` and that no live process holds."""
-    from glider_mission import shm_cleanup
+    from glider_ros import shm_cleanup
 
     return [n for n in sorted(shm_cleanup.fastdds_entries() - before)
             if n.endswith(shm_cleanup.LOCK_SUFFIX) and not shm_cleanup._owner_alive(shm_cleanup.SHM_DIR / n)]

@@ -1,0 +1,19 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>glider_metrics</name>
+  <version>0.1.0</version>
+  <description>The indicators of one mission run (Table 4 of Lu et al., 2026, and the diagnostics beside them), computed from the run's time series.</description>
+  <maintainer email="maintainers@glider-formation-dmpc.invalid">Glider formation DMPC maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>glider_dmpc</exec_depend>
+  <exec_depend>ocean_env</exec_depend>
+  <!-- numpy, scipy, osqp, gsw, pyyaml ... come pinned from requirements.txt (pip), not from rosdep. -->
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,20 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>glider_ros</name>
+  <version>0.1.0</version>
+  <description>The ROS layer shared by every node: QoS profiles, topic names, parameter checks, simulated time and the node lifecycle (start-up, liveliness, shutdown); the lockstep bookkeeping and the run-wide environment variables (core, no rclpy).</description>
+  <maintainer email="maintainers@glider-formation-dmpc.invalid">Glider formation DMPC maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <!-- numpy, scipy, osqp, gsw, pyyaml ... come pinned from requirements.txt (pip), not from rosdep. -->
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>
