@@ -81,10 +81,15 @@ def navigation_fixes(state: FleetState, step_index: int, battery_capacity_j: flo
         raise ValueError(f"battery_capacity_j = {battery_capacity_j!r}: must be > 0")
     n = state.n_gliders
     battery = np.clip(initial_battery_fraction - state.energy_j / battery_capacity_j, 0.0, 1.0)
+    # The plant's pitch and trim magnitudes can round to a hair below zero where the dive turns
+    # (-6.9e-18 rad seen). A sensor reports a magnitude >= 0; and the simulator node publishes
+    # magnitude x phase, from which every controller node takes |.|: the engine's controllers
+    # must get that same |.|, or a whole mission over DDS parts from the engine's (issue 18:
+    # first at step 6643 of the default scenario, seed 7).
     return NavigationFixes(t_s=float(state.t_s), step_index=int(step_index), x_m=state.x_m.copy(),
                            y_m=state.y_m.copy(), position_std_m=np.zeros(n),
                            position_source=np.full(n, SOURCE_ACOUSTIC, dtype=np.uint8),
                            depth_m=state.depth_m.copy(), heading_rad=state.heading_rad.copy(),
-                           speed_mps=state.speed_mps.copy(), pitch_rad=state.pitch_rad.copy(),
-                           trim_ml=state.trim_ml.copy(), energy_used_j=state.energy_j.copy(),
+                           speed_mps=state.speed_mps.copy(), pitch_rad=np.abs(state.pitch_rad),
+                           trim_ml=np.abs(state.trim_ml), energy_used_j=state.energy_j.copy(),
                            battery_fraction=battery)
