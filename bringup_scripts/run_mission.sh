@@ -12,6 +12,7 @@ Usage: bringup_scripts/run_mission.sh [SCENARIO] [--controller dmpc|mpc|adrc] [-
                                       [--startup-timeout-s S] [--gliders-per-process K]
                                       [--compare-inprocess] [--json] [--skip-preflight]
                                       [--liveliness-lease-s S] [--lossy-link]
+                                      [--executor events|single] [--no-bag]
 
   1. runs bringup_scripts/setup.sh (quick when up to date),
   2. runs the preflight check (every glider_msgs type crosses DDS intact between two
@@ -29,6 +30,10 @@ difference of the true trajectories.
 long a stalled one is waited for. --lossy-link: DDS tuned for a link that loses packets
 (Fast DDS profile bringup_scripts/dds/lossy_link.xml, 50 ms heartbeats, unless
 FASTRTPS_DEFAULT_PROFILES_FILE is set; lease 10 s unless given); docs/ros.md.
+--executor events|single: the rclpy executor of every node (default events:
+rclpy.experimental.EventsExecutor; single: SingleThreadedExecutor, the one before
+issue 18; the recorder always runs on single, docs/ros.md "Executors"). Both give the
+same trajectories.
 
 Exit status: 0 mission flown; 1 setup, preflight or a node failed; 2 bad argument or
 bad scenario file.

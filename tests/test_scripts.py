@@ -166,11 +166,32 @@ def test_lossy_link_mode_loads_the_profile_and_still_matches_the_engine(own_doma
     assert "XMLPARSER" not in logs and "XMLPROFILEPARSER" not in logs, logs[-2000:]
 
 
+def test_the_old_executor_flies_the_same_mission(own_domain_env, tmp_path):
+    # --executor single (SingleThreadedExecutor, the default before issue 18): the same
+    # trajectories as the engine, hence as the default EventsExecutor's run above, and the bag
+    # says which executor flew it. Every node wrote its CPU time as it left.
+    out = tmp_path / "run"
+    result = run(["bash", str(SCRIPTS / "run_mission.sh"), "--gliders", "3", "--steps", "40", "--out", str(out),
+                  "--skip-preflight", "--executor", "single", "--compare-inprocess", "--json"],
+                 env=own_domain_env, timeout_s=300)
+    assert result.returncode == 0, result.stdout + result.stderr
+    summary = json.loads(result.stdout.strip().splitlines()[-1])
+    assert summary["executor"] == "single" and summary["max_abs_difference_vs_inprocess"] == 0.0
+    assert set(summary["cpu_s_per_node"]) == {"simulator", "comms", "leader", "recorder", "controller_1",
+                                              "controller_2", "controller_3"}
+    assert all(v > 0.0 for v in summary["cpu_s_per_node"].values())
+    assert 0.0 < summary["startup_s"] < summary["wall_s"]
+    from glider_bag.reader import bag_info
+
+    assert bag_info(out / "bag").metadata["glider_mission"]["executor"] == "single"
+
+
 def test_run_mission_bad_arguments_exit_2(ros_env, tmp_path):
     for args, needle in ((["--controller", "pid"], "--controller"), (["--steps", "0"], "--steps"),
                          ([str(tmp_path / "missing.yaml")], "missing.yaml"),
                          (["--liveliness-lease-s", "0.1"], "--liveliness-lease-s"),
-                         (["--liveliness-lease-s", "nan"], "[0.5, 600]")):
+                         (["--liveliness-lease-s", "nan"], "[0.5, 600]"),
+                         (["--executor", "multi"], "--executor")):
         result = run(["bash", str(SCRIPTS / "run_mission.sh"), *args, "--out", str(tmp_path / "out")],
                      env=ros_env, timeout_s=120)
         assert result.returncode == 2, result.stdout + result.stderr
@@ -181,6 +202,7 @@ def test_run_mission_bad_arguments_exit_2(ros_env, tmp_path):
     broken_xml.write_text("<profiles><data_writer></profiles>")
     for name, value in (("GLIDER_LIVELINESS_LEASE_S", "two"), ("GLIDER_LIVELINESS_LEASE_S", "1e9"),
                         ("GLIDER_FAULT_STOP_AT", "2"), ("GLIDER_FAULT_STOP_AT", "0:5"),
+                        ("GLIDER_EXECUTOR", "multi"),
                         ("FASTRTPS_DEFAULT_PROFILES_FILE", str(tmp_path / "no_such_profiles.xml")),
                         ("FASTRTPS_DEFAULT_PROFILES_FILE", str(broken_xml))):
         result = run(["bash", str(SCRIPTS / "run_mission.sh"), "--out", str(tmp_path / "out")],

@@ -32,6 +32,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProf
 from rclpy.signals import SignalHandlerOptions
 
 from glider_ros.ros.params import check_unknown_parameters
+from glider_ros.run_environment import write_cpu_report
 from glider_bag.delivery import DeliveryTracker
 from glider_bag.schema import SchemaNotFoundError, message_definition, type_description_hash
 from glider_bag.writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE, BagWriter, BagError, offered_qos_profiles_yaml
@@ -523,6 +524,7 @@ def main(args: list[str] | None = None) -> int:
         rclpy.try_shutdown()
         for sig, handler in previous.items():
             signal.signal(sig, handler)
+        write_cpu_report("recorder_node")
     return 0
 
 

@@ -17,6 +17,7 @@ import argparse
 import json
 import os
 import pathlib
+import shutil
 import signal
 import subprocess
 import sys
@@ -26,7 +27,8 @@ import numpy as np
 
 from glider_mission.cli import Parser, int_at_least, resolve_scenario
 from glider_mission.signals import interrupt_on_sigint_and_sigterm
-from glider_ros.run_environment import LEASE_ENV, LEASE_RANGE_S, fault_stop_step, lease_from_environment
+from glider_ros.run_environment import (CPU_REPORT_ENV, EXECUTOR_ENV, EXECUTORS, LEASE_ENV, LEASE_RANGE_S,
+                                        executor_from_environment, fault_stop_step, lease_from_environment)
 
 CONTROLLER_CHOICES = ("dmpc", "mpc", "adrc")
 STATE_COLUMNS = ("state/x_m", "state/y_m", "state/heading_rad", "state/speed_mps", "state/depth_m",
@@ -112,6 +114,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="tune DDS for a link that loses packets: the Fast DDS profile bringup_scripts/dds/"
                         "lossy_link.xml (50 ms heartbeats; unless FASTRTPS_DEFAULT_PROFILES_FILE is set) and a "
                         f"{LOSSY_LINK_LEASE_S:g} s liveliness lease (unless given)")
+    p.add_argument("--executor", choices=EXECUTORS, default=None,
+                   help="rclpy executor of every node: events (rclpy.experimental.EventsExecutor, the default) or "
+                        f"single (SingleThreadedExecutor); default {EXECUTOR_ENV} or events")
     p.add_argument("--gliders-per-process", type=int_at_least("--gliders-per-process", 1), default=1,
                    help="controller nodes hosted by one process (default 1)")
     p.add_argument("--compare-inprocess", action="store_true",
@@ -125,7 +130,7 @@ def build_parser() -> argparse.ArgumentParser:
 def _dds_settings() -> dict[str, str]:
     """The DDS settings every node of the run inherits (recorded with the run: they change timing)."""
     return {"liveliness_lease_s": repr(lease_from_environment()),
-            "dds_profiles_file": os.environ.get(PROFILES_ENV, "")}
+            "dds_profiles_file": os.environ.get(PROFILES_ENV, ""), "executor": executor_from_environment()}
 
 
 def _recorder_params(scenario, bag_dir: pathlib.Path) -> str:
@@ -190,6 +195,29 @@ def _stop(procs: dict, grace_s: float = 5.0) -> dict:
     return {name: p.returncode for name, p in procs.items()}
 
 
+def _cpu_per_node(cpu_dir: pathlib.Path, procs: dict) -> dict[str, float]:
+    """CPU seconds (user + system) of each node process, from the reports they wrote at exit.
+
+    A node killed with SIGKILL writes none and is left out (its share is unknown).
+    """
+    by_pid = {p.pid: name for name, p in procs.items()}
+    out: dict[str, float] = {}
+    for path in sorted(cpu_dir.glob("*.json")) if cpu_dir.is_dir() else []:
+        report = _read_json(path)
+        if report is None or int(report.get("pid", -1)) not in by_pid:
+            continue
+        name = by_pid[int(report["pid"])]
+        out[name] = out.get(name, 0.0) + float(report["user_s"]) + float(report["system_s"])
+    return out
+
+
+def _startup_s(progress_path: pathlib.Path, launched_monotonic_s: float) -> float | None:
+    """Seconds from the launch to the simulator's step 0 (its steady clock is CLOCK_MONOTONIC too)."""
+    data = _read_json(progress_path) or {}
+    step0 = data.get("step0_monotonic_s")
+    return None if step0 is None else float(step0) - launched_monotonic_s
+
+
 def _die_with_launcher(launcher_pid: int):
     """preexec_fn: the node gets SIGTERM when the launcher dies, even by SIGKILL (Linux prctl).
 
@@ -250,8 +278,11 @@ def main(argv: list[str] | None = None) -> int:
     if args.liveliness_lease_s is not None:
         # Every node of the run reads it (glider_ros.run_environment): they must all offer and ask the same.
         os.environ[LEASE_ENV] = repr(args.liveliness_lease_s)
+    if args.executor is not None:
+        os.environ[EXECUTOR_ENV] = args.executor
     try:
         lease_from_environment()
+        executor_from_environment()
         fault_stop_step(1)
     except ValueError as err:
         # Every node would fail at start-up on it: say so once, before anything is written.
@@ -320,6 +351,10 @@ def main(argv: list[str] | None = None) -> int:
     # launcher's own SIGKILL after the grace time) must not take its last words with it.
     os.environ["RCUTILS_LOGGING_BUFFERED_STREAM"] = "0"
     os.environ["PYTHONUNBUFFERED"] = "1"
+    # Each node writes the CPU time it used as it exits (glider_ros.run_environment).
+    cpu_dir = out / "cpu"
+    shutil.rmtree(cpu_dir, ignore_errors=True)
+    os.environ[CPU_REPORT_ENV] = str(cpu_dir)
     start = time.monotonic()
     failure = None
     failure_after = None  # a controller lost mid-run: reported, but the mission goes on
@@ -401,13 +436,19 @@ def main(argv: list[str] | None = None) -> int:
     summary = {"liveliness_events": [[int(a), int(b) + 1, bool(c)] for a, b, c in live.tolist()],
                "controller": controller, "seed": int(scenario.seed), "gliders": scenario.formation.glider_count,
                "steps": int(steps), "wall_s": wall, "record": str(out), "simulator_log": str(log_path),
-               "real_time_factor": progress.get("real_time_factor"),
+               "real_time_factor": progress.get("real_time_factor"), "lockstep_wall_s": progress.get("wall_s"),
                "deadline_misses": int(sim_log["sim/deadline_missed"].sum()),
                "dormant_substitutions": substituted, "shm_files_removed": len(shm_removed),
                **_dds_settings(), "indicators": ind_json}
+    cpu = _cpu_per_node(cpu_dir, {**recorder, **procs})
+    summary["startup_s"] = _startup_s(out / "progress.json", start)
+    summary["cpu_s_per_node"] = cpu
+    summary["cpu_s_total"] = sum(cpu.values())
     print(f"[run_mission] mission flown in {wall:.1f} s wall (lockstep {progress.get('wall_s', float('nan')):.1f} s, "
           f"real-time factor {progress.get('real_time_factor') or float('nan'):.0f}); deadline misses "
           f"{summary['deadline_misses']}; dormant substitutions {substituted}; log {log_path}")
+    print(f"[run_mission] start-up {summary['startup_s']:.1f} s; CPU time {summary['cpu_s_total']:.1f} s: "
+          + ", ".join(f"{name} {sec:.1f}" for name, sec in sorted(cpu.items(), key=lambda kv: -kv[1])))
     print_indicator_table(ind_json, PAPER_TABLE4.get(controller))
     if recorder:
         from glider_bag.reader import bag_info

@@ -15,6 +15,8 @@ import os
 import pathlib
 import sys
 
+from glider_ros.run_environment import EXECUTOR_ENV, EXECUTORS, executor_from_environment
+
 MODULES = {"simulator": "glider_plant.simulator_node", "controller": "glider_dmpc.controller_node",
            "leader": "glider_leader.leader_node", "comms": "glider_mission.comms_node",
            "recorder": "glider_bag.recorder_node"}
@@ -31,11 +33,20 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--scenario", help="scenario YAML as run (the run directory's scenario.yaml)")
     parser.add_argument("--glider-id", type=int, help="controller: the glider's id, 1..N")
     parser.add_argument("--mission", help="controller: the run directory's controller_mission.yaml (a-priori data)")
+    parser.add_argument("--executor", choices=EXECUTORS, default=None,
+                        help=f"rclpy executor: events (the default) or single (default: {EXECUTOR_ENV} or events)")
     parser.add_argument("--output-dir", help="simulator: where its log goes; recorder: the bag directory")
     try:
         opts = parser.parse_args(args)
     except SystemExit as exc:
         return int(exc.code or 0)
+    if opts.executor is not None:
+        os.environ[EXECUTOR_ENV] = opts.executor
+    try:
+        executor_from_environment()
+    except ValueError as err:
+        sys.stderr.write(f"run_node.sh: {err}\n")
+        return 2
     params: list[str] = []
     if opts.node == "controller":
         if not opts.mission or not pathlib.Path(opts.mission).is_file():

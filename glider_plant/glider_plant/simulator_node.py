@@ -314,7 +314,10 @@ class SimulatorNode(LockstepNode):
             write_progress(pathlib.Path(self.params.output_dir) / "progress.json",
                            {"step": k, "steps": self.sim.steps, "sim_h": sim_s / 3600.0, "wall_s": wall,
                             "real_time_factor": sim_s / wall if wall > 0 else None,
-                            "deadline_misses": self.deadline_misses})
+                            "deadline_misses": self.deadline_misses,
+                            # Diagnostics for the launcher's start-up time (steady = CLOCK_MONOTONIC).
+                            "step0_monotonic_s": self._t_step0.nanoseconds * 1e-9
+                            if self._t_step0 is not None else None})
         if self.sim.finished:
             self._finish()
         else:

@@ -8,18 +8,27 @@ before it starts anything, and the layering test keeps rclpy out of core modules
 - ``GLIDER_FAULT_STOP_AT``: fault injection for the reliability tests (docs/reliability.md,
   item 5): "GLIDER_ID:STEP" makes that glider's controller stop itself with SIGSTOP when it
   takes the fix of STEP, so that a stall starts at the same step in every run.
+- ``GLIDER_EXECUTOR``: the rclpy executor every node spins on (glider_ros.ros.lifecycle):
+  ``events`` (rclpy.experimental.EventsExecutor, the default) or ``single``
+  (rclpy.executors.SingleThreadedExecutor); run_mission.sh / run_node.sh --executor set it.
 """
 
 from __future__ import annotations
 
+import json
 import math
 import os
+import resource
 from collections.abc import Mapping
 
 LEASE_ENV = "GLIDER_LIVELINESS_LEASE_S"
 LEASE_RANGE_S = (0.5, 600.0)
 DEFAULT_LEASE_S = 2.0
 FAULT_STOP_ENV = "GLIDER_FAULT_STOP_AT"
+EXECUTOR_ENV = "GLIDER_EXECUTOR"
+EXECUTORS = ("events", "single")
+DEFAULT_EXECUTOR = "events"
+CPU_REPORT_ENV = "GLIDER_CPU_REPORT_DIR"
 
 
 def lease_from_environment(environ: Mapping[str, str] = os.environ) -> float:
@@ -61,3 +70,43 @@ def fault_stop_step(glider_id: int, environ: Mapping[str, str] = os.environ) -> 
     if gid < 1 or step < 0:
         raise ValueError(f"{FAULT_STOP_ENV}={text!r}: allowed GLIDER_ID:STEP (integers, id >= 1, step >= 0)")
     return step if gid == glider_id else None
+
+
+def executor_from_environment(environ: Mapping[str, str] = os.environ) -> str:
+    """The executor kind, one of EXECUTORS: ``GLIDER_EXECUTOR`` if set, else DEFAULT_EXECUTOR.
+
+    Raises
+    ------
+    ValueError
+        The variable is set to something else (the message names it and what is allowed).
+    """
+    text = environ.get(EXECUTOR_ENV, "").strip()
+    if not text:
+        return DEFAULT_EXECUTOR
+    if text not in EXECUTORS:
+        raise ValueError(f"{EXECUTOR_ENV}={text!r}: allowed {', '.join(EXECUTORS)}")
+    return text
+
+
+def write_cpu_report(program: str, environ: Mapping[str, str] = os.environ) -> str | None:
+    """Write this process's CPU time so far into ``GLIDER_CPU_REPORT_DIR`` (if set); the file's path.
+
+    One JSON object ``{"program", "pid", "user_s", "system_s"}`` in ``<program>-<pid>.json``, written
+    to a temporary name and renamed, so a reader never sees half of it. Never raises: a node's
+    exit must not fail on a diagnostic.
+    """
+    directory = environ.get(CPU_REPORT_ENV, "").strip()
+    if not directory:
+        return None
+    usage = resource.getrusage(resource.RUSAGE_SELF)
+    path = os.path.join(directory, f"{program}-{os.getpid()}.json")
+    try:
+        os.makedirs(directory, exist_ok=True)
+        tmp = path + ".tmp"
+        with open(tmp, "w", encoding="utf-8") as fh:
+            json.dump({"program": program, "pid": os.getpid(), "user_s": usage.ru_utime,
+                       "system_s": usage.ru_stime}, fh)
+        os.replace(tmp, path)
+    except OSError:
+        return None
+    return path

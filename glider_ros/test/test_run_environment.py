@@ -2,7 +2,7 @@
 
 import pytest
 
-from glider_ros.run_environment import DEFAULT_LEASE_S, fault_stop_step, lease_from_environment
+from glider_ros.run_environment import DEFAULT_LEASE_S, executor_from_environment, fault_stop_step, lease_from_environment
 
 
 def test_lease_default_and_accepted_values():
@@ -32,3 +32,17 @@ def test_fault_stop_step_applies_to_its_glider_only():
 def test_fault_stop_step_refuses_malformed_values(text):
     with pytest.raises(ValueError, match="GLIDER_ID:STEP"):
         fault_stop_step(2, {"GLIDER_FAULT_STOP_AT": text})
+
+
+def test_executor_default_and_choices():
+    assert executor_from_environment({}) == "events"
+    assert executor_from_environment({"GLIDER_EXECUTOR": " "}) == "events"
+    assert executor_from_environment({"GLIDER_EXECUTOR": "single"}) == "single"
+    assert executor_from_environment({"GLIDER_EXECUTOR": " events "}) == "events"
+
+
+@pytest.mark.parametrize("text", ["Events", "multi", "single_threaded", "0"])
+def test_executor_refused_naming_the_variable_and_the_choices(text):
+    with pytest.raises(ValueError) as err:
+        executor_from_environment({"GLIDER_EXECUTOR": text})
+    assert f"GLIDER_EXECUTOR={text!r}" in str(err.value) and "allowed events, single" in str(err.value)

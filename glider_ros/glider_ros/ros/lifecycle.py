@@ -13,6 +13,9 @@ from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallba
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
+from rclpy.task import Future
+
+from glider_ros.run_environment import executor_from_environment, write_cpu_report
 
 
 def liveliness_transition(status) -> bool | None:
@@ -56,6 +59,71 @@ def wait_for_acknowledgements(nodes: Sequence, limit_s: float = ACK_WAIT_S) -> b
     return acked
 
 
+# EventsExecutor (rclpy 7.1.6 wheel) is never spun without a timeout: an untimed spin_once(),
+# spin() or spin_until_future_complete() busy-waits at 100 % CPU and does not return even when
+# a callback ran (docs/ros.md, "Executors"). How long one turn of it runs callbacks before the
+# loop looks at its stop condition again (s): the end of a mission is seen at most this late.
+EVENTS_TURN_S = 0.05
+
+
+def make_executor(kind: str):
+    """A new executor of ``kind`` (glider_ros.run_environment.EXECUTORS): 'events' or 'single'."""
+    if kind == "events":
+        from rclpy.experimental import EventsExecutor
+
+        return EventsExecutor()
+    if kind == "single":
+        return SingleThreadedExecutor()
+    raise ValueError(f"executor {kind!r}: allowed events, single")
+
+
+class Spinner:
+    """One executor and the one way this project turns it: ``turn(timeout_s)``.
+
+    SingleThreadedExecutor: ``spin_once`` (one callback, or the timeout; None: wait for one).
+    EventsExecutor: callbacks for ``timeout_s`` (None: EVENTS_TURN_S), as many as arrive, through
+    ``spin_until_future_complete`` on a future nobody completes, so it always has a timeout.
+    """
+
+    def __init__(self, kind: str) -> None:
+        self.kind = kind
+        self.executor = make_executor(kind)
+
+    def add_node(self, node) -> None:
+        self.executor.add_node(node)
+
+    def turn(self, timeout_s: float | None = None) -> None:
+        if self.kind == "events":
+            self.executor.spin_until_future_complete(Future(), timeout_sec=EVENTS_TURN_S if timeout_s is None
+                                                     else timeout_s)
+        elif timeout_s is None:
+            self.executor.spin_once()
+        else:
+            self.executor.spin_once(timeout_sec=timeout_s)
+
+    def spin(self) -> None:
+        """Until shutdown (SIGINT: KeyboardInterrupt; SIGTERM: ExternalShutdownException)."""
+        if self.kind == "single":
+            self.executor.spin()
+            return
+        while rclpy.ok():
+            self.turn(1.0)
+
+    def drain(self) -> None:
+        """A few more turns, so that the last messages leave before the nodes are destroyed."""
+        if self.kind == "events":
+            self.turn(0.1)
+        else:
+            for _ in range(5):
+                self.executor.spin_once(timeout_sec=0.02)
+
+    def shutdown(self) -> None:
+        if self.kind == "events":
+            # On the thread that spun it, after spinning (another thread's shutdown at exit aborted
+            # the process once in a test); with a timeout, never from inside a callback.
+            self.executor.shutdown(timeout_sec=1.0)
+
+
 def run_nodes(program: str, make_nodes: Callable[[], Sequence], argv: list[str] | None = None,
               until: Callable[[], bool] | None = None, errors: tuple = (ValueError,),
               stop_when_exit_status: bool = False) -> int:
@@ -77,6 +145,7 @@ def run_nodes(program: str, make_nodes: Callable[[], Sequence], argv: list[str] 
     """
     rclpy.init(args=argv)
     nodes: Sequence = ()
+    spinner = None
     # Developer aid (docs/ros.md, "Profiling"): GLIDER_PROFILE_DIR=DIR writes a cProfile of
     # this process to DIR/<program>-<pid>.prof at exit, timed in CPU time: on a saturated
     # machine wall time charges a call for the moments other processes held the core.
@@ -89,30 +158,28 @@ def run_nodes(program: str, make_nodes: Callable[[], Sequence], argv: list[str] 
         profiler.enable()
     try:
         nodes = make_nodes()
-        executor = SingleThreadedExecutor()
+        spinner = Spinner(executor_from_environment())
         for node in nodes:
-            executor.add_node(node)
+            spinner.add_node(node)
         if stop_when_exit_status:
             def statuses():
                 return [getattr(node, "exit_status", None) for node in nodes]
 
             while rclpy.ok() and any(v is None for v in statuses()):
-                # No timeout: the status is set in a callback, after which this loop looks again
-                # (a timeout would make rclpy build a timer on every turn).
-                executor.spin_once()
-            for _ in range(5):
-                executor.spin_once(timeout_sec=0.02)
+                # SingleThreadedExecutor without a timeout: the status is set in a callback, after
+                # which this loop looks again (a timeout would make rclpy build a timer on every turn).
+                spinner.turn()
+            spinner.drain()
             wait_for_acknowledgements(nodes)
             set_statuses = [v for v in statuses() if v is not None]
             # Stopped from outside (rclpy shut down) before every node had a status: as Ctrl-C.
             return max(set_statuses) if len(set_statuses) == len(nodes) else 0
         if until is None:
-            executor.spin()
+            spinner.spin()
         else:
             while rclpy.ok() and not until():
-                executor.spin_once(timeout_sec=0.1)
-            for _ in range(5):
-                executor.spin_once(timeout_sec=0.02)
+                spinner.turn(0.1 if spinner.kind == "single" else None)
+            spinner.drain()
             wait_for_acknowledgements(nodes)
     except errors as err:
         sys.stderr.write(f"{program}: {err}\n")
@@ -126,6 +193,8 @@ def run_nodes(program: str, make_nodes: Callable[[], Sequence], argv: list[str] 
             raise
         return 130 if until is not None else 0
     finally:
+        if spinner is not None:
+            spinner.shutdown()
         if profiler is not None:
             profiler.disable()
             os.makedirs(profile_dir, exist_ok=True)
@@ -134,6 +203,7 @@ def run_nodes(program: str, make_nodes: Callable[[], Sequence], argv: list[str] 
             node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
+        write_cpu_report(program)
     return 0
 
 
@@ -190,6 +260,13 @@ class LockstepNode(Node):
     def _on_mission_complete(self, msg) -> None:
         self._mission_complete = True
         self.final_step = int(msg.step_index)
+        # Nothing is stepped after /simulation/complete: the simulator advanced to T only after
+        # every input of step T-1 had arrived. Leave now (run_nodes still waits for this node's
+        # writers to be acknowledged, the recorder's copy included) instead of waiting for the
+        # simulator's liveliness lease to run out after it exits (about 3 s of every run).
+        if self.exit_status is None:
+            self.get_logger().info("the mission is complete: exiting")
+            self.exit_status = 0
 
     def _on_simulator_liveliness(self, status) -> None:
         alive = liveliness_transition(status)
