@@ -186,6 +186,24 @@ def test_the_old_executor_flies_the_same_mission(own_domain_env, tmp_path):
     assert bag_info(out / "bag").metadata["glider_mission"]["executor"] == "single"
 
 
+def test_bench_mission_prints_the_figures_and_its_json(own_domain_env, tmp_path):
+    out = tmp_path / "bench"
+    result = run(["bash", str(SCRIPTS / "bench_mission.sh"), "--gliders", "2", "--steps", "15", "--out", str(out),
+                  "--json"], env=own_domain_env, timeout_s=300)
+    assert result.returncode == 0, result.stdout + result.stderr
+    figures = json.loads(result.stdout.strip().splitlines()[-1])
+    for key in ("wall_s", "startup_s", "steps", "gliders", "real_time_factor", "ms_per_step", "executor",
+                "max_trajectory_diff_m"):
+        assert key in figures, key
+    assert figures["steps"] == 15 and figures["gliders"] == 2 and figures["executor"] == "events"
+    assert figures["max_trajectory_diff_m"] == 0.0 and figures["identical_to_engine"] is True
+    assert 0.0 < figures["startup_s"] < figures["wall_s"]
+    assert abs(figures["ms_per_step"] - 1000.0 * figures["wall_s"] / 15) < 1e-6
+    assert "largest trajectory difference" in result.stdout and (out / "bag" / "metadata.yaml").is_file()
+    bad = run(["bash", str(SCRIPTS / "bench_mission.sh"), "--executor", "fast"], env=own_domain_env, timeout_s=60)
+    assert bad.returncode == 2 and "--executor" in bad.stderr
+
+
 def test_run_mission_bad_arguments_exit_2(ros_env, tmp_path):
     for args, needle in ((["--controller", "pid"], "--controller"), (["--steps", "0"], "--steps"),
                          ([str(tmp_path / "missing.yaml")], "missing.yaml"),

@@ -32,7 +32,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProf
 from rclpy.signals import SignalHandlerOptions
 
 from glider_ros.ros.params import check_unknown_parameters
-from glider_ros.run_environment import write_cpu_report
+from glider_ros.run_environment import ProcessProfile, write_cpu_report
 from glider_bag.delivery import DeliveryTracker
 from glider_bag.schema import SchemaNotFoundError, message_definition, type_description_hash
 from glider_bag.writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE, BagWriter, BagError, offered_qos_profiles_yaml
@@ -500,6 +500,8 @@ def main(args: list[str] | None = None) -> int:
     # holds are taken (at most DRAIN_LIMIT_S), then the bag is closed and the process exits 0.
     # A second signal skips the draining.
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    profile = ProcessProfile("recorder_node")
+    profile.start()
     signals: list[int] = []
     previous = {sig: signal.signal(sig, lambda number, frame: signals.append(number))
                 for sig in (signal.SIGINT, signal.SIGTERM)}
@@ -524,6 +526,7 @@ def main(args: list[str] | None = None) -> int:
         rclpy.try_shutdown()
         for sig, handler in previous.items():
             signal.signal(sig, handler)
+        profile.stop()
         write_cpu_report("recorder_node")
     return 0
 

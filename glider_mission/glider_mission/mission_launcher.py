@@ -180,8 +180,16 @@ def _node_commands(args, scenario, scenario_path: pathlib.Path, out: pathlib.Pat
     return cmds
 
 
-def _stop(procs: dict, grace_s: float = 5.0) -> dict:
-    """SIGINT every process still running, SIGKILL what is left after ``grace_s``; their exit codes."""
+def _stop(procs: dict, grace_s: float = 5.0, settle_s: float = 0.0) -> dict:
+    """SIGINT every process still running, SIGKILL what is left after ``grace_s``; their exit codes.
+
+    ``settle_s``: first let them leave by themselves for up to that long (after a completed
+    mission every node exits on /simulation/complete once its writers are acknowledged; a
+    SIGINT then would cut its exit short, e.g. its CPU report).
+    """
+    end = time.monotonic() + settle_s
+    while time.monotonic() < end and any(p.poll() is None for p in procs.values()):
+        time.sleep(0.05)
     for p in procs.values():
         if p.poll() is None:
             p.send_signal(signal.SIGINT)
@@ -401,9 +409,12 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         failure = "interrupted (Ctrl-C or SIGTERM): every node stopped"
     finally:
-        codes = _stop(procs)
+        completed = failure is None and procs.get("simulator") is not None and procs["simulator"].poll() == 0
+        codes = _stop(procs, settle_s=5.0 if completed else 0.0)
         # The recorder last: it takes what DDS still holds, then closes the bag (metadata.yaml).
-        codes.update(_stop(recorder))
+        # Its drain takes at most 3.5 s, then the bag is closed; a recorder killed before that leaves
+        # a bag that needs bag.sh repair, so it gets longer than the nodes (a profiled one needs it).
+        codes.update(_stop(recorder, grace_s=15.0))
         # A node killed (by us after the grace time, or by anyone) leaves its Fast DDS segments in
         # /dev/shm; remove those of this run whose owner is gone (never another live process's).
         shm_removed = remove_stale_segments(fastdds_entries() - shm_before)

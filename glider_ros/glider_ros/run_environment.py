@@ -29,6 +29,7 @@ EXECUTOR_ENV = "GLIDER_EXECUTOR"
 EXECUTORS = ("events", "single")
 DEFAULT_EXECUTOR = "events"
 CPU_REPORT_ENV = "GLIDER_CPU_REPORT_DIR"
+PROFILE_ENV = "GLIDER_PROFILE_DIR"
 
 
 def lease_from_environment(environ: Mapping[str, str] = os.environ) -> float:
@@ -110,3 +111,34 @@ def write_cpu_report(program: str, environ: Mapping[str, str] = os.environ) -> s
     except OSError:
         return None
     return path
+
+
+class ProcessProfile:
+    """``GLIDER_PROFILE_DIR``: a cProfile of this process in CPU time (no-op when the variable is unset).
+
+    CPU time, not wall time: on a saturated machine wall time charges a call for the moments
+    other processes held the core. ``start()`` at the top of a node's main, ``stop()`` in its
+    ``finally`` (writes ``<dir>/<program>-<pid>.prof``).
+    """
+
+    def __init__(self, program: str, environ: Mapping[str, str] = os.environ) -> None:
+        self.program = program
+        self.directory = environ.get(PROFILE_ENV, "").strip() or None
+        self._profiler = None
+
+    def start(self) -> None:
+        if self.directory is None:
+            return
+        import cProfile
+        import time
+
+        self._profiler = cProfile.Profile(time.process_time)
+        self._profiler.enable()
+
+    def stop(self) -> None:
+        if self._profiler is None:
+            return
+        self._profiler.disable()
+        os.makedirs(self.directory, exist_ok=True)
+        self._profiler.dump_stats(os.path.join(self.directory, f"{self.program}-{os.getpid()}.prof"))
+        self._profiler = None

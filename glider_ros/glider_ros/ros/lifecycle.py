@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 import sys
 import time
 from typing import Callable, Sequence
@@ -15,7 +14,7 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.task import Future
 
-from glider_ros.run_environment import executor_from_environment, write_cpu_report
+from glider_ros.run_environment import ProcessProfile, executor_from_environment, write_cpu_report
 
 
 def liveliness_transition(status) -> bool | None:
@@ -146,16 +145,8 @@ def run_nodes(program: str, make_nodes: Callable[[], Sequence], argv: list[str] 
     rclpy.init(args=argv)
     nodes: Sequence = ()
     spinner = None
-    # Developer aid (docs/ros.md, "Profiling"): GLIDER_PROFILE_DIR=DIR writes a cProfile of
-    # this process to DIR/<program>-<pid>.prof at exit, timed in CPU time: on a saturated
-    # machine wall time charges a call for the moments other processes held the core.
-    profile_dir = os.environ.get("GLIDER_PROFILE_DIR")
-    profiler = None
-    if profile_dir:
-        import cProfile
-
-        profiler = cProfile.Profile(time.process_time)
-        profiler.enable()
+    profile = ProcessProfile(program)
+    profile.start()
     try:
         nodes = make_nodes()
         spinner = Spinner(executor_from_environment())
@@ -195,10 +186,7 @@ def run_nodes(program: str, make_nodes: Callable[[], Sequence], argv: list[str] 
     finally:
         if spinner is not None:
             spinner.shutdown()
-        if profiler is not None:
-            profiler.disable()
-            os.makedirs(profile_dir, exist_ok=True)
-            profiler.dump_stats(os.path.join(profile_dir, f"{program}-{os.getpid()}.prof"))
+        profile.stop()
         for node in nodes:
             node.destroy_node()
         if rclpy.ok():
