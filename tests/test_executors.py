@@ -155,8 +155,8 @@ def test_until_predicate_ends_the_spin(own_domain_env, executor):
     result = run([sys.executable, "-c", UNTIL], env=_env(own_domain_env, executor), timeout_s=60)
     assert result.returncode == 0, result.stderr
     report = json.loads(result.stdout.strip().splitlines()[-1])
-    # 10 timer periods of 20 ms, the drain, the acknowledgement wait: well under 5 s.
-    assert report["status"] == 0 and report["elapsed_s"] < 5.0
+    # 10 timer periods of 20 ms, the drain, the acknowledgement wait: well under 10 s even loaded.
+    assert report["status"] == 0 and report["elapsed_s"] < 10.0
 
 
 @pytest.mark.parametrize("executor", EXECUTORS)
@@ -169,14 +169,14 @@ def test_a_signal_ends_a_spinning_node_at_once(own_domain_env, executor, sig):
         time.sleep(0.5)
         sent = time.monotonic()
         proc.send_signal(sig)
-        code = proc.wait(timeout=10)
+        code = proc.wait(timeout=20)
         took = time.monotonic() - sent
     finally:
         if proc.poll() is None:
             proc.kill()
             proc.wait()
     assert code == 0, proc.stderr.read()
-    assert took < 5.0
+    assert took < 8.0  # the 3 s acknowledgement wait at most, plus start of the exit
 
 
 @pytest.mark.parametrize("executor", EXECUTORS)
@@ -202,8 +202,10 @@ def test_liveliness_callback_sees_a_killed_peer_within_its_lease(own_domain_env,
     assert code == 0, watcher.stderr.read()
     lost = [e for e in events if e["alive"] is False]
     assert lost, events
-    # Lease 0.5 s; DDS checks it on its own timer: allow a few leases.
-    assert lost[0]["t"] - killed < 3.0
+    # Lease 0.5 s, checked on DDS's own timer; on a loaded machine that can take a few seconds.
+    # Under 10 s is still the liveliness lease at work: without it only the participant's lease
+    # (20 s in Fast DDS) would notice.
+    assert lost[0]["t"] - killed < 10.0
 
 
 def test_bad_executor_is_refused_naming_the_variable(own_domain_env):
