@@ -4,7 +4,8 @@ mission in process, and the figures (bringup_scripts/bench_mission.sh).
     bench_mission.sh [SCENARIO] [--gliders N] [--steps N] [--executor events|single]
                      [--controller dmpc|mpc|adrc] [--seed N] [--out DIR] [--json]
 
-Prints the wall time from launch to bag closed, the start-up time (launch to step 0), the
+Prints the wall time from launch (the first node started) to bag closed (the recorder
+exited), the start-up time (launch to step 0), the
 steps, gliders, real-time factor, milliseconds per step, CPU seconds per node, the executor,
 and the largest difference of every array of the simulator's log from the in-process engine's
 (bit-identical runs give 0.0 everywhere). ``--json``: one object on the last line. Figures,
@@ -66,12 +67,15 @@ def measure(args, out: pathlib.Path) -> tuple[int, dict]:
 
     start = time.monotonic()
     proc = subprocess.run(_launcher_command(args, out), stdout=subprocess.PIPE, stderr=None, text=True)
-    wall_s = time.monotonic() - start
+    command_wall_s = time.monotonic() - start
     if proc.returncode != 0:
         sys.stderr.write(f"bench_mission.sh: the mission failed (run_mission exit {proc.returncode}; logs in {out})\n")
         return (2 if proc.returncode == 2 else 1), {}
     summary = json.loads(proc.stdout.strip().splitlines()[-1])
     steps = int(summary["steps"])
+    # The launcher's own clock: from starting the first node to the recorder's exit (bag closed),
+    # without its Python start-up before and its indicators and bag summary after.
+    wall_s = float(summary["wall_s"])
     with np.load(out / "simulator_log.npz") as data:
         sim_log = {k: data[k] for k in data.files}
     engine_start = time.monotonic()
@@ -95,6 +99,7 @@ def measure(args, out: pathlib.Path) -> tuple[int, dict]:
         "identical_to_engine": comparison.identical,
         "first_divergence": None if first is None else {"array": first.name, "index": list(first.first_index)},
         "engine_wall_s": engine_wall_s,
+        "command_wall_s": command_wall_s,
         "deadline_misses": summary.get("deadline_misses"),
         "bag_messages": summary.get("bag_messages"),
     }
@@ -118,7 +123,7 @@ def print_figures(f: dict) -> None:
         print(f"  first divergence               {f['first_divergence']['array']} at "
               f"{tuple(f['first_divergence']['index'])}")
     print(f"  deadline misses {f['deadline_misses']}; bag messages {f['bag_messages']}; "
-          f"in-process engine {f['engine_wall_s']:.1f} s")
+          f"in-process engine {f['engine_wall_s']:.1f} s; the whole launcher command {f['command_wall_s']:.1f} s")
 
 
 def main(argv: list[str] | None = None) -> int:
