@@ -115,8 +115,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "lossy_link.xml (50 ms heartbeats; unless FASTRTPS_DEFAULT_PROFILES_FILE is set) and a "
                         f"{LOSSY_LINK_LEASE_S:g} s liveliness lease (unless given)")
     p.add_argument("--executor", choices=EXECUTORS, default=None,
-                   help="rclpy executor of every node: events (rclpy.experimental.EventsExecutor, the default) or "
-                        f"single (SingleThreadedExecutor); default {EXECUTOR_ENV} or events")
+                   help="rclpy executor of every node but the recorder (which runs on single): events "
+                        "(rclpy.experimental.EventsExecutor, the default) or single (SingleThreadedExecutor); "
+                        f"default {EXECUTOR_ENV} or events")
     p.add_argument("--gliders-per-process", type=int_at_least("--gliders-per-process", 1), default=1,
                    help="controller nodes hosted by one process (default 1)")
     p.add_argument("--compare-inprocess", action="store_true",
@@ -458,7 +459,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"[run_mission] mission flown in {wall:.1f} s wall (lockstep {progress.get('wall_s', float('nan')):.1f} s, "
           f"real-time factor {progress.get('real_time_factor') or float('nan'):.0f}); deadline misses "
           f"{summary['deadline_misses']}; dormant substitutions {substituted}; log {log_path}")
-    print(f"[run_mission] start-up {summary['startup_s']:.1f} s; CPU time {summary['cpu_s_total']:.1f} s: "
+    startup = "n/a" if summary["startup_s"] is None else f"{summary['startup_s']:.1f} s"
+    print(f"[run_mission] start-up {startup}; CPU time {summary['cpu_s_total']:.1f} s: "
           + ", ".join(f"{name} {sec:.1f}" for name, sec in sorted(cpu.items(), key=lambda kv: -kv[1])))
     print_indicator_table(ind_json, PAPER_TABLE4.get(controller))
     if recorder:
