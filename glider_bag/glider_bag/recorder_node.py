@@ -66,6 +66,12 @@ TAKE_MORE = 32
 EXECUTOR_TURN_PERIOD_S = 0.02
 # Longest wait on the recorded topics before the loop looks at signals and the executor again (s).
 RECORD_WAIT_S = 0.02
+# The readers' QoS events (message lost, incompatible QoS) are looked at after every wait that
+# timed out and after every EVENT_POLL_WAITS-th wait, in a wait set of their own polled without
+# waiting: DDS accumulates an event's count until it is taken, so no count is lost by taking it
+# later, and waiting on ~2 handlers per reader at every wait was a third of the recorder's CPU
+# (779 000 add/is_ready calls in a 1500-step profile, 2026-12-24).
+EVENT_POLL_WAITS = 25
 CLOCK_TYPE = "rosgraph_msgs/msg/Clock"
 DEFAULT_READER_DEPTH = 2000
 METADATA_RECORD = "glider_mission"
@@ -233,7 +239,12 @@ class RecorderNode(Node):
         # The wait set on the recorded topics' readers (None: rebuild), their order, pointer -> reader.
         self._wait_set = None
         self._wait_list: list[tuple[str, _Recorded]] = []
-        self._wait_events: list = []  # the readers' QoS event handlers, in the wait set too
+        self._wait_events: list = []  # the readers' QoS event handlers, polled in a wait set of their own
+        self._event_wait_set = None
+        self._waits_since_event_poll = 0
+        # Publishers seen per recorded topic at the last discovery: the graph's QoS details are
+        # asked for only where the count changed (a new, replaced or gone publisher).
+        self._publisher_counts: dict[str, int] = {}
         self._by_pointer: dict[int, tuple[str, _Recorded]] = {}
         # The readers' QoS event handlers belong to no node: the recorder's own wait set serves
         # them with the readers (record_ready), so no executor ever holds a reader's entities.
@@ -309,7 +320,10 @@ class RecorderNode(Node):
 
     def discover(self) -> None:
         """Subscribe to every new topic that has publishers; re-subscribe where a new publisher
-        could not be served by the current QoS."""
+        could not be served by the current QoS. A topic's publishers (QoS, endpoints) are read
+        from the graph only when their number changed since the last call (or after an
+        incompatible-QoS event on it): reading them for every topic twice a second was a quarter
+        of the recorder's CPU."""
         if self._closed:
             return
         clock_started = self._sim_time_ns > 0
@@ -321,7 +335,11 @@ class RecorderNode(Node):
             if len(types) != 1:
                 self._skip(name, f"it has {len(types)} types {types}")
                 continue
+            count = self.count_publishers(name)
+            if count == self._publisher_counts.get(name):
+                continue
             publishers = self.get_publishers_info_by_topic(name)
+            self._publisher_counts[name] = len(publishers)
             if not publishers:
                 continue
             offered = [p.qos_profile for p in publishers]
@@ -388,7 +406,9 @@ class RecorderNode(Node):
         # it is not waiting now (single thread): emptied, then rebuilt without them.
         if self._wait_set is not None:
             self._wait_set.clear_entities()
-        self._wait_set = None
+        if self._event_wait_set is not None:
+            self._event_wait_set.clear_entities()
+        self._wait_set = self._event_wait_set = None
         for handler in reader.event_handlers:
             handler.destroy()
         reader.handle.destroy_when_not_in_use()
@@ -417,6 +437,7 @@ class RecorderNode(Node):
     def _incompatible(self, name: str, event) -> None:
         self.get_logger().warning(f"{name}: incompatible QoS with a publisher ({event.last_policy_kind}); "
                                   "re-checking the graph")
+        self._publisher_counts.pop(name, None)  # its publishers are looked at again, whatever their number
         self.discover()
 
     # -- recording -------------------------------------------------------------------------
@@ -466,7 +487,8 @@ class RecorderNode(Node):
             self._wait_list = readers
             self._by_pointer = {entry.subscription.handle.pointer: (name, entry) for name, entry in readers}
             self._wait_events = [handler for _, entry in readers for handler in entry.subscription.event_handlers]
-            self._wait_set = _rclpy.WaitSet(len(readers), 0, 0, 0, 0, len(self._wait_events), self.context.handle)
+            self._wait_set = _rclpy.WaitSet(len(readers), 0, 0, 0, 0, 0, self.context.handle)
+            self._event_wait_set = _rclpy.WaitSet(0, 0, 0, 0, 0, len(self._wait_events), self.context.handle)
         if not self._wait_list:
             time.sleep(timeout_s)  # nothing to wait on yet (before discovery)
             return 0
@@ -474,16 +496,12 @@ class RecorderNode(Node):
         wait_set.clear_entities()
         for _, entry in self._wait_list:
             wait_set.add_subscription(entry.subscription.handle)
-        for handler in self._wait_events:
-            handler.add_to_wait_set(wait_set)
         wait_set.wait(int(timeout_s * 1e9))
-        events = []
-        for handler in self._wait_events:
-            if handler.is_ready(wait_set):
-                data = handler.take_data()
-                if data is not None:
-                    events.append((handler.callback, data))
         ready = wait_set.get_ready_entities("subscription")
+        self._waits_since_event_poll += 1
+        events = []
+        if not ready or self._waits_since_event_poll >= EVENT_POLL_WAITS:
+            events = self._ready_events()
         if len(ready) > 1:
             ready = sorted(ready, key=lambda pointer: self._by_pointer[pointer][0] != "/clock")
         taken = 0
@@ -494,6 +512,29 @@ class RecorderNode(Node):
         for callback, data in events:
             callback(data)
         return taken
+
+    def _ready_events(self) -> list:
+        """(callback, data) of every reader's QoS event that happened since the last poll."""
+        self._waits_since_event_poll = 0
+        wait_set = self._event_wait_set
+        if wait_set is None or not self._wait_events:
+            return []
+        wait_set.clear_entities()
+        for handler in self._wait_events:
+            handler.add_to_wait_set(wait_set)
+        wait_set.wait(0)
+        events = []
+        for handler in self._wait_events:
+            if handler.is_ready(wait_set):
+                data = handler.take_data()
+                if data is not None:
+                    events.append((handler.callback, data))
+        return events
+
+    def serve_events(self) -> None:
+        """Run the callbacks of the readers' QoS events that are pending now (at close: the last losses)."""
+        for callback, data in self._ready_events():
+            callback(data)
 
     def _take(self, name: str, entry: _Recorded, record: bool, batch: int) -> int:
         reader = entry.subscription
@@ -556,6 +597,8 @@ class RecorderNode(Node):
         if self._closed:
             return self.writer.close()
         self._closed = True
+        if self.context.ok():
+            self.serve_events()  # the losses DDS counted since the last poll
         try:
             stats = self._store_stats()
         except (BagError, OSError, ValueError) as err:

@@ -295,6 +295,67 @@ def test_an_incompatible_qos_event_makes_the_recorder_resubscribe_before_its_nex
     assert [m.decoded.step_index for m in iter_messages(bag, topics=["/mixed_event"], decode=True)] == [3]
 
 
+def test_qos_events_are_served_while_every_wait_has_data(context, tmp_path):
+    """The readers' QoS events are polled apart from the data (EVENT_POLL_WAITS): on a busy bag,
+    where no wait ever times out, an incompatible-QoS event must still be served within that many
+    waits, and nothing else (discovery a minute away) could make the recorder re-subscribe."""
+    from glider_bag.recorder_node import EVENT_POLL_WAITS
+
+    bag = tmp_path / "bag"
+    first, second, reliable_pub, recorder, executor = _two_writers_and_a_recorder(
+        context, bag, ("bag_test_busy_reliable", "bag_test_busy_best_effort"), "/busy_event", RELIABLE_QOS,
+        discovery_period_s=60.0)
+    data_pub = first.create_publisher(GliderState, "/busy_data", RELIABLE_QOS)
+    try:
+        spin_until(executor, lambda: reliable_pub.get_subscription_count() >= 1
+                   and data_pub.get_subscription_count() >= 1, "the recorder's subscriptions", step=recorder.discover)
+        second.create_publisher(GliderState, "/busy_event", BEST_EFFORT_QOS)  # the node keeps it
+        deadline = time.monotonic() + 30.0
+        waits = 0
+        while recorder.subscription_qos("/busy_event").reliability != ReliabilityPolicy.BEST_EFFORT:
+            assert time.monotonic() < deadline, f"not re-subscribed after {waits} busy waits"
+            data_pub.publish(stamp(GliderState(step_index=waits), T0_NS))
+            # Data at every wait: a wait that timed out would poll the events and prove nothing.
+            assert recorder.record_ready(5.0) >= 1
+            waits += 1
+        # Matching of the new publisher takes DDS some waits; after it, at most one poll period.
+        assert waits <= 10 * EVENT_POLL_WAITS
+        recorder.close_bag()
+    finally:
+        executor.shutdown()
+        for node in (recorder, first, second):
+            node.destroy_node()
+
+
+def test_discovery_reads_the_publishers_of_a_topic_only_when_their_number_changed(context, tmp_path):
+    """discover() runs twice a second: the publishers' details (QoS, endpoints) of a recorded topic
+    are asked for only when their count changed, and a second publisher is still noticed."""
+    bag = tmp_path / "bag"
+    first, second, first_pub, recorder, executor = _two_writers_and_a_recorder(
+        context, bag, ("bag_test_count_a", "bag_test_count_b"), "/counted", RELIABLE_QOS, discovery_period_s=60.0)
+    asked: list[str] = []
+    details = recorder.get_publishers_info_by_topic
+    recorder.get_publishers_info_by_topic = lambda name, *a, **k: (asked.append(name), details(name, *a, **k))[1]
+    try:
+        spin_until(executor, lambda: first_pub.get_subscription_count() >= 1, "the recorder's subscription",
+                   step=recorder.discover)
+        assert recorder.subscription_qos("/counted").history == HistoryPolicy.KEEP_LAST
+        asked.clear()
+        for _ in range(5):
+            recorder.discover()
+        assert "/counted" not in asked
+        second_pub = second.create_publisher(GliderState, "/counted", RELIABLE_QOS)
+        spin_until(executor, lambda: recorder.subscription_qos("/counted").history == HistoryPolicy.KEEP_ALL
+                   and second_pub.get_subscription_count() >= 1, "a keep-all re-subscription for two publishers",
+                   step=recorder.discover)
+        assert "/counted" in asked
+        recorder.close_bag()
+    finally:
+        executor.shutdown()
+        for node in (recorder, first, second):
+            node.destroy_node()
+
+
 def test_existing_output_dir_is_refused(context, tmp_path):
     from glider_bag.writer import BagExistsError
 
