@@ -83,7 +83,7 @@ class FormationConfig:
     counter-clockwise rotation by the track heading takes it to ENU).
     """
 
-    glider_count: int = spec(5, ge=1, le=20, doc='number of gliders N')
+    glider_count: int = spec(5, ge=1, le=100, doc='number of gliders N')
     shape: str = spec('v', choices=('v', 'line_abreast', 'column'), doc='slot pattern')
     along_track_spacing_m: float = spec(400.0, unit='m', gt=0.0, le=5000.0,
                                         doc='distance between ranks along the track')

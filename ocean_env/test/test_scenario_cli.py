@@ -37,7 +37,7 @@ def test_validate_good_and_bad_files_as_a_module(tmp_path):
     assert failed.returncode == 2
     assert failed.stdout == ''
     assert failed.stderr.startswith('scenario error: ')
-    assert 'formation.glider_count: out of range (value: 0); allowed: an integer >= 1 and <= 20' in failed.stderr
+    assert 'formation.glider_count: out of range (value: 0); allowed: an integer >= 1 and <= 100' in failed.stderr
     assert listing(tmp_path) == before
 
 
