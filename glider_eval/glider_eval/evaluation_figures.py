@@ -109,6 +109,9 @@ def write_evaluation_figures(results_dir: str | os.PathLike, out_dir: str | os.P
     for group in sorted({s.group for s in analysis.stats if s.study == "comparison" and s.n >= 2},
                         key=paired._group_order):
         pngs[f"paired_{group}.png"] = png_at_most(figs.paired_figure(analysis, group))
+    for group in sorted({s.group for s in analysis.stats if s.study == "ablation" and s.n >= 2},
+                        key=paired._group_order):
+        pngs[f"paired_ablation_{group}.png"] = png_at_most(figs.paired_figure(analysis, group, "ablation"))
     return _write_into(pathlib.Path(out_dir), pngs)
 
 

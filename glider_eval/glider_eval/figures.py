@@ -663,13 +663,16 @@ def paired_figure(analysis, group: str, study: str = "comparison") -> Figure:
 
     indicators = [k for k, v in INDICATOR_DIRECTION.items() if v == "lower"]
     stats = [s for s in analysis.stats if s.study == study and s.group == group]
-    references = sorted({s.reference.label for s in stats})
+    # A column per arm that varies: the baselines of the comparison (the DMPC is the subject of
+    # each pair), the ablated variants of the ablation (each paired against the full DMPC).
+    arm_of = (lambda s: s.reference.label) if study == "comparison" else (lambda s: s.subject.label)
+    references = sorted({arm_of(s) for s in stats})
     fig = Figure(figsize=(3.4 * len(indicators), 4.2))
     axes = fig.subplots(1, len(indicators), squeeze=False)[0]
     gen = np.random.default_rng(0)  # horizontal jitter only
     for ax, indicator in zip(axes, indicators):
         for x, ref in enumerate(references):
-            found = [s for s in stats if s.indicator == indicator and s.reference.label == ref]
+            found = [s for s in stats if s.indicator == indicator and arm_of(s) == ref]
             if not found:
                 continue
             s = found[0]
@@ -692,9 +695,14 @@ def paired_figure(analysis, group: str, study: str = "comparison") -> Figure:
         ax.set_xlim(-0.6, len(references) - 0.4)
         ax.set_title(indicator, fontsize=9, pad=26)
         ax.grid(alpha=0.3, axis="y")
-    axes[0].set_ylabel("(DMPC - baseline) / baseline / %")
+    if study == "comparison":
+        axes[0].set_ylabel("(DMPC - baseline) / baseline / %")
+        lower = "DMPC lower"
+    else:
+        axes[0].set_ylabel("(variant - full DMPC) / full DMPC / %")
+        lower = "the variant lower"
     fig.suptitle(f"{study}, {group}: per-seed relative differences (points), median and 95 % interval (red), "
-                 "n seeds and Holm-corrected Wilcoxon p above; below 0: DMPC lower", fontsize=10)
+                 f"n seeds and Holm-corrected Wilcoxon p above; below 0: {lower}", fontsize=10)
     fig.tight_layout()
     return fig
 

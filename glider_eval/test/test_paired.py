@@ -194,3 +194,23 @@ def test_arms_cover_both_baseline_variants():
                                                 (None, None, "one run: no interval")])
 def test_claim_verdicts_at_their_edges(low, high, verdict):
     assert paired.claim_verdict(paired.Interval(0.2, low, high), 0.42) == verdict
+
+
+def test_the_ablation_figure_has_a_column_per_variant_with_its_seeds():
+    """paired_figure(study='ablation'): each ablated variant against the full DMPC, one column each,
+    every seed's relative difference drawn (the comparison's columns are its baselines)."""
+    from glider_eval.figures import paired_figure
+
+    rows = [row("enhanced_dmpc", s, lateral=100.0 + s) for s in range(1, 7)]
+    rows += [row("enhanced_dmpc", s, study="ablation", variant="no_blending", lateral=110.0 + s) for s in range(1, 7)]
+    rows += [row("enhanced_dmpc", s, study="ablation", variant="no_fallback", lateral=90.0 + s) for s in range(1, 5)]
+    analysis = paired.paired_statistics(rows)
+    fig = paired_figure(analysis, "weak", "ablation")
+    lateral = [ax for ax in fig.axes if ax.get_title() == "lateral_distance_std_m"][0]
+    labels = [t.get_text().replace("\n", " ") for t in lateral.get_xticklabels()]
+    assert labels == ["DMPC no_blending", "DMPC no_fallback"], labels
+    from matplotlib.collections import PathCollection
+
+    points = sorted(len(c.get_offsets()) for c in lateral.collections if isinstance(c, PathCollection))
+    assert points == [4, 6]
+    assert "variant - full DMPC" in fig.axes[0].get_ylabel()
