@@ -340,11 +340,16 @@ def test_bench_mission_prints_the_figures_and_its_json(own_domain_env, tmp_path)
     assert abs(figures["ms_per_step"] - 1000.0 * figures["wall_s"] / 15) < 1e-6
     assert "largest trajectory difference" in result.stdout and (out / "bag" / "metadata.yaml").is_file()
     assert figures["viz"] is True and "viz" in figures["cpu_s_per_node"]
-    no_viz = run(["bash", str(SCRIPTS / "bench_mission.sh"), "--gliders", "2", "--steps", "15", "--no-viz", "--json"],
-                 env=own_domain_env, timeout_s=300)
+    assert figures["gliders_per_process"] == 1
+    assert sorted(n for n in figures["cpu_s_per_node"] if n.startswith("controller")) == ["controller_1", "controller_2"]
+    no_viz = run(["bash", str(SCRIPTS / "bench_mission.sh"), "--gliders", "2", "--steps", "15", "--no-viz",
+                  "--gliders-per-process", "2", "--json"], env=own_domain_env, timeout_s=300)
     assert no_viz.returncode == 0, no_viz.stdout + no_viz.stderr
     figures = json.loads(no_viz.stdout.strip().splitlines()[-1])
     assert figures["viz"] is False and "viz" not in figures["cpu_s_per_node"] and figures["identical_to_engine"]
+    # Both controllers in one process: one CPU report for them.
+    assert figures["gliders_per_process"] == 2
+    assert len([n for n in figures["cpu_s_per_node"] if n.startswith("controller")]) == 1, figures["cpu_s_per_node"]
     bad = run(["bash", str(SCRIPTS / "bench_mission.sh"), "--executor", "fast"], env=own_domain_env, timeout_s=60)
     assert bad.returncode == 2 and "--executor" in bad.stderr
 

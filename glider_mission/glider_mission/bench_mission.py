@@ -2,7 +2,8 @@
 mission in process, and the figures (bringup_scripts/bench_mission.sh).
 
     bench_mission.sh [SCENARIO] [--gliders N] [--steps N] [--executor events|single]
-                     [--controller dmpc|mpc|adrc] [--seed N] [--out DIR] [--json]
+                     [--controller dmpc|mpc|adrc] [--seed N] [--gliders-per-process K]
+                     [--out DIR] [--no-viz] [--json]
 
 Prints the wall time from launch (the first node started) to bag closed (the recorder
 exited), the start-up time (launch to step 0), the
@@ -43,6 +44,8 @@ def build_parser() -> Parser:
     p.add_argument("--executor", choices=EXECUTORS, default="events", help="rclpy executor of the nodes (default events)")
     p.add_argument("--controller", choices=("dmpc", "mpc", "adrc"), default="dmpc", help="default dmpc")
     p.add_argument("--seed", type=int, default=None, help="seed (default: the scenario's)")
+    p.add_argument("--gliders-per-process", type=int_at_least("--gliders-per-process", 1), default=1, metavar="K",
+                   help="controllers per controller process (run_mission.sh's; default 1)")
     p.add_argument("--out", default=None, metavar="DIR", help="keep the run directory here (default: a temporary one)")
     p.add_argument("--no-viz", action="store_true",
                    help="fly without the viz node (run_mission.sh --no-viz), to measure what it costs")
@@ -58,6 +61,8 @@ def _launcher_command(args, out: pathlib.Path) -> list[str]:
             cmd += [flag, str(value)]
     if args.no_viz:
         cmd.append("--no-viz")
+    if args.gliders_per_process != 1:
+        cmd += ["--gliders-per-process", str(args.gliders_per_process)]
     return cmd
 
 
@@ -97,6 +102,7 @@ def measure(args, out: pathlib.Path) -> tuple[int, dict]:
         "ms_per_step": 1000.0 * wall_s / steps,
         "executor": summary.get("executor", args.executor),
         "viz": not args.no_viz,
+        "gliders_per_process": args.gliders_per_process,
         "cpu_s_per_node": summary.get("cpu_s_per_node", {}),
         "cpu_s_total": summary.get("cpu_s_total"),
         "max_trajectory_diff_m": comparison.max_trajectory_difference_m,
@@ -113,7 +119,7 @@ def measure(args, out: pathlib.Path) -> tuple[int, dict]:
 
 def print_figures(f: dict) -> None:
     print(f"[bench_mission] {f['gliders']} gliders, {f['steps']} steps, executor {f['executor']}, "
-          f"viz node {'on' if f['viz'] else 'off'}")
+          f"viz node {'on' if f['viz'] else 'off'}, {f['gliders_per_process']} glider(s) a controller process")
     print(f"  wall, launch to bag closed     {f['wall_s']:8.1f} s")
     startup = f["startup_s"]
     print(f"  start-up (launch to step 0)    {startup:8.1f} s" if startup is not None else
