@@ -667,8 +667,15 @@ def paired_figure(analysis, group: str, study: str = "comparison") -> Figure:
     # each pair), the ablated variants of the ablation (each paired against the full DMPC).
     arm_of = (lambda s: s.reference.label) if study == "comparison" else (lambda s: s.subject.label)
     references = sorted({arm_of(s) for s in stats})
-    fig = Figure(figsize=(3.4 * len(indicators), 4.2))
-    axes = fig.subplots(1, len(indicators), squeeze=False)[0]
+    # Up to four columns a panel: the panels side by side. More (the ablation's nine variants):
+    # a 2 x 2 grid of wide panels with the variants' names slanted, so that every label reads.
+    many = len(references) > 4
+    if many:
+        fig = Figure(figsize=(max(12.0, 1.35 * len(references) * 2), 10.0))
+        axes = fig.subplots(2, (len(indicators) + 1) // 2, squeeze=False).ravel()
+    else:
+        fig = Figure(figsize=(3.4 * len(indicators), 4.2))
+        axes = fig.subplots(1, len(indicators), squeeze=False)[0]
     gen = np.random.default_rng(0)  # horizontal jitter only
     for ax, indicator in zip(axes, indicators):
         for x, ref in enumerate(references):
@@ -691,7 +698,11 @@ def paired_figure(analysis, group: str, study: str = "comparison") -> Figure:
             ax.text(0.5, 0.5, "no seed with the indicator\ndefined for both", ha="center", va="center",
                     transform=ax.transAxes, fontsize=8)
         ax.axhline(0.0, color="#424242", lw=0.8)
-        ax.set_xticks(range(len(references)), [_short(r) for r in references], fontsize=7)
+        if many:
+            ax.set_xticks(range(len(references)), [r.partition("/")[2] for r in references], fontsize=8,
+                          rotation=30, ha="right", rotation_mode="anchor")
+        else:
+            ax.set_xticks(range(len(references)), [_short(r) for r in references], fontsize=7)
         ax.set_xlim(-0.6, len(references) - 0.4)
         ax.set_title(indicator, fontsize=9, pad=26)
         ax.grid(alpha=0.3, axis="y")
@@ -699,7 +710,8 @@ def paired_figure(analysis, group: str, study: str = "comparison") -> Figure:
         axes[0].set_ylabel("(DMPC - baseline) / baseline / %")
         lower = "DMPC lower"
     else:
-        axes[0].set_ylabel("(variant - full DMPC) / full DMPC / %")
+        for ax in (axes[::2] if many else axes[:1]):
+            ax.set_ylabel("(variant - full DMPC) / full DMPC / %")
         lower = "the variant lower"
     fig.suptitle(f"{study}, {group}: per-seed relative differences (points), median and 95 % interval (red), "
                  f"n seeds and Holm-corrected Wilcoxon p above; below 0: {lower}", fontsize=10)

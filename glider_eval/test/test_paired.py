@@ -214,3 +214,17 @@ def test_the_ablation_figure_has_a_column_per_variant_with_its_seeds():
     points = sorted(len(c.get_offsets()) for c in lateral.collections if isinstance(c, PathCollection))
     assert points == [4, 6]
     assert "variant - full DMPC" in fig.axes[0].get_ylabel()
+
+
+def test_more_than_four_variants_get_a_grid_of_panels_with_readable_labels():
+    from glider_eval.figures import paired_figure
+
+    variants = ["v_a", "v_b", "v_c", "v_d", "v_e"]
+    rows = [row("enhanced_dmpc", s, lateral=100.0 + s) for s in range(1, 5)]
+    rows += [row("enhanced_dmpc", s, study="ablation", variant=v, lateral=95.0 + s + k)
+             for k, v in enumerate(variants) for s in range(1, 5)]
+    fig = paired_figure(paired.paired_statistics(rows), "weak", "ablation")
+    panels = [ax for ax in fig.axes if ax.get_title()]
+    assert len({round(ax.get_position().y0, 3) for ax in panels}) == 2  # two rows of panels
+    lateral = [ax for ax in panels if ax.get_title() == "lateral_distance_std_m"][0]
+    assert [t.get_text() for t in lateral.get_xticklabels()] == variants
