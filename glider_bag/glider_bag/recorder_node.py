@@ -246,8 +246,8 @@ class RecorderNode(Node):
         # asked for only where the count changed (a new, replaced or gone publisher).
         self._publisher_counts: dict[str, int] = {}
         self._by_pointer: dict[int, tuple[str, _Recorded]] = {}
-        # The readers' QoS event handlers belong to no node: the recorder's own wait set serves
-        # them with the readers (record_ready), so no executor ever holds a reader's entities.
+        # The readers' QoS event handlers belong to no node: a wait set of the recorder's own
+        # serves them (record_ready polls it), so no executor ever holds a reader's entities.
         self._reader_events_group = MutuallyExclusiveCallbackGroup()
         custom = dict(self.params.metadata)
         self.writer = BagWriter(self.params.output_dir, chunk_size=self.params.chunk_size_bytes,
